@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.25)
+project(phui VERSION 0.1.0 LANGUAGES CXX)
+
+# phui: physical human-UAV interaction sandbox (Rajappa, Buelthoff, Stegagno, IJRR 2017).
+# One build for everything: libraries per top-level folder, one CLI binary `phui`.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(PHUI_BUILD_TESTS "Build unit/integration tests" ON)
+option(PHUI_BUILD_BENCHMARKS "Build Google Benchmark binaries" ON)
+option(PHUI_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+
+# Warnings for our own code only (third-party headers are included as SYSTEM).
+set(PHUI_WARNINGS -Wall -Wextra -Wpedantic -Wshadow=local -Wno-missing-field-initializers)
+if(PHUI_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# ---- third-party (Debian packages, installed by scripts/install-deps) ----
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+# Bullet, double precision build (Debian ships BulletConfig-float64.cmake).
+find_file(PHUI_BULLET_F64_CONFIG BulletConfig-float64.cmake
+  PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/bullet /usr/lib/cmake/bullet REQUIRED)
+include(${PHUI_BULLET_F64_CONFIG})
+add_library(phui_bullet INTERFACE)
+target_include_directories(phui_bullet SYSTEM INTERFACE ${BULLET_ROOT_DIR}/${BULLET_INCLUDE_DIR})
+target_compile_definitions(phui_bullet INTERFACE BT_USE_DOUBLE_PRECISION)
+target_link_libraries(phui_bullet INTERFACE BulletDynamics-float64 BulletCollision-float64 LinearMath-float64)
+find_package(CGAL REQUIRED)
+find_package(Threads REQUIRED)
+
+function(phui_target_defaults tgt)
+  target_compile_options(${tgt} PRIVATE ${PHUI_WARNINGS})
+  target_include_directories(${tgt} PUBLIC ${PROJECT_SOURCE_DIR})
+endfunction()
+
+add_subdirectory(vehicles)
+add_subdirectory(engine)
+add_subdirectory(server)
+add_subdirectory(tools/phui)
+
+if(PHUI_BUILD_TESTS OR PHUI_BUILD_BENCHMARKS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

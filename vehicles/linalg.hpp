@@ -1,0 +1,55 @@
+#pragma once
+// Small linear-algebra vocabulary shared by every stage: Eigen types, the hat/vee maps
+// (paper eq. 11) and the frame rotations of paper §2 (W = North-West-Up, H = yaw-only
+// frame sharing B's origin, B = body at the CoM).
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace phui {
+
+using Vec3 = Eigen::Vector3d;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using Mat3 = Eigen::Matrix3d;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+inline constexpr double kPi = 3.14159265358979323846;
+inline constexpr double kGravity_mps2 = 9.81;
+
+// [v]^ : R^3 -> so(3), so that skew(a) * b == a.cross(b)   (paper eq. 11)
+inline Mat3 skew(const Vec3& v) {
+  Mat3 S;
+  S << 0.0, -v.z(), v.y(),
+       v.z(), 0.0, -v.x(),
+       -v.y(), v.x(), 0.0;
+  return S;
+}
+
+// [S]v : so(3) -> R^3, inverse of skew() (antisymmetric part of S)
+inline Vec3 vee(const Mat3& S) {
+  return Vec3(0.5 * (S(2, 1) - S(1, 2)), 0.5 * (S(0, 2) - S(2, 0)), 0.5 * (S(1, 0) - S(0, 1)));
+}
+
+inline Mat3 Rx(double a) { return Eigen::AngleAxisd(a, Vec3::UnitX()).toRotationMatrix(); }
+inline Mat3 Ry(double a) { return Eigen::AngleAxisd(a, Vec3::UnitY()).toRotationMatrix(); }
+inline Mat3 Rz(double a) { return Eigen::AngleAxisd(a, Vec3::UnitZ()).toRotationMatrix(); }
+
+// R_B^W = R_z(yaw) R_y(pitch) R_x(roll)   (paper eq. 2)
+inline Mat3 R_from_rpy(double roll_rad, double pitch_rad, double yaw_rad) {
+  return Rz(yaw_rad) * Ry(pitch_rad) * Rx(roll_rad);
+}
+
+// yaw ψ of R_B^W in the Z-Y-X convention of eq. 2
+inline double yaw_of(const Mat3& R_WB) { return std::atan2(R_WB(1, 0), R_WB(0, 0)); }
+
+// R_H^W = R_z(ψ): the horizontal frame shares W's z axis, turned by yaw only (paper §2)
+inline Mat3 R_WH_of(const Mat3& R_WB) { return Rz(yaw_of(R_WB)); }
+
+// R_B^H = R_z(ψ)^T R_B^W = R_y(θ) R_x(φ)
+inline Mat3 R_HB_of(const Mat3& R_WB) { return R_WH_of(R_WB).transpose() * R_WB; }
+
+template <class Derived>
+inline bool all_finite(const Eigen::MatrixBase<Derived>& m) {
+  return m.allFinite();
+}
+
+}  // namespace phui

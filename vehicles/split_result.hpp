@@ -1,0 +1,35 @@
+#pragma once
+// SplitResult: the external wrench split into disturbance and per-sensor interaction
+// (paper §5.2), fixed capacity.
+#include <array>
+#include <cstdint>
+
+#include "vehicles/linalg.hpp"
+#include "vehicles/vehicle_params.hpp"
+
+namespace phui {
+
+enum class SplitStatus : uint8_t {
+  Ok,             // solved
+  NoneActive,     // nothing active: everything is disturbance (trivial)
+  Degenerate,     // NaN/inf/absurd input: everything is disturbance, flagged
+  SolverFailure   // the solver did not converge/returned infeasible: all disturbance
+};
+
+const char* to_string(SplitStatus s);
+
+struct SplitResult {
+  SplitStatus status = SplitStatus::NoneActive;
+  Vec3 F_dis_B = Vec3::Zero();     // F̂_dis^B
+  Vec3 tau_dis_B = Vec3::Zero();   // τ̂_dis^B
+  int n_active = 0;
+  std::array<int, kMaxSensors> sensor{};          // 0-based index of each active sensor
+  std::array<Vec3, kMaxSensors> F_int_B{};        // F̂_int_i^B = f_i N_i
+  std::array<double, kMaxSensors> tau_int_z_B{};  // t_i (Remark 2)
+  Vec3 F_int_H = Vec3::Zero();     // resultant Σ R_B^H F̂_int_i^B
+  Vec3 tau_int_B = Vec3::Zero();   // resultant Σ (p_i × F̂_int_i^B + t_i e3)
+  double objective = 0.0;          // w‖Λ_dis‖² + Σ‖Λ_int_i‖²
+  int iterations = 0;
+};
+
+}  // namespace phui

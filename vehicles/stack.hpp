@@ -1,0 +1,51 @@
+#pragma once
+// Stack: the paper's whole per-vehicle pipeline, one control tick at a time
+//   ResidualObserver → WrenchSplitter → Admittance → GeometricTracker → Mixer
+// (Measurement, dt) => (Command, StackTelemetry). Knows nothing of Bullet, sockets or
+// threads; allocation-free in step(). Not thread-safe: one Stack per vehicle, stepped
+// by one thread at a time.
+#include <memory>
+
+#include "vehicles/command.hpp"
+#include "vehicles/measurement.hpp"
+#include "vehicles/stack_telemetry.hpp"
+#include "vehicles/trajectory_spec.hpp"
+#include "vehicles/vehicle_params.hpp"
+
+namespace phui {
+
+class Stack {
+ public:
+  explicit Stack(const VehicleParams& params);
+  ~Stack();
+  Stack(Stack&&) noexcept;
+  Stack& operator=(Stack&&) noexcept;
+
+  // Re-initialise every stage from a measurement: observer momentum Q(0) (eq. 20),
+  // admittance reference at the measured pose, integrators zeroed.
+  void reset(const Measurement& m);
+
+  // One control tick: (measurement, dt) => command. Non-finite input never produces
+  // NaN: the last safe command is held and kFlagBadMeasurement is raised.
+  const Command& step(const Measurement& m, double dt_s);
+
+  // Desired trajectory p_d(t), starting at t_now_s (absolute time of the measurements).
+  void set_trajectory(const TrajectorySpec& spec, double t_now_s);
+
+  // Live tuning: replaces the parameters, keeps the state (callers validate first).
+  void set_params(const VehicleParams& params);
+
+  // Explicit arming: disarmed stacks command zero rotor speed.
+  void set_armed(bool armed);
+  bool armed() const;
+
+  const VehicleParams& params() const;
+  const StackTelemetry& telemetry() const;
+  const Command& command() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace phui
