@@ -1,0 +1,55 @@
+#pragma once
+// RingSensor: the buttons' electronics. (t, true pressing forces f_i) => readings
+//   PushButton:  raw state = f_i > activation_N; once active it stays active while
+//                f_i >= activation_N − hysteresis_N (hysteresis 0: plain threshold).
+//                A change of the raw state must persist for debounce_s before the
+//                reported state follows (debounce 0: immediately).
+//   ForceSensor: level = clamp(floor(f_i / quantum_N), 0, 2^bits − 1), active = level > 0
+//                (PAPER-NOTES §3: level q means q·Δ <= f < (q+1)·Δ).
+// Readings are sampled at ring.readout_rate_Hz and held between samples (the first call
+// samples). Hysteresis and debounce are evaluated at the sample instants, as a
+// microcontroller polling the buttons would.
+// Not thread-safe (one per vehicle). Allocation-free after construction.
+#include <array>
+#include <cstdint>
+
+#include "vehicles/measurement.hpp"
+#include "vehicles/vehicle_params.hpp"
+
+namespace phui {
+
+class RingSensor {
+ public:
+  explicit RingSensor(const RingParams& ring);
+
+  // Forget all state; the next update() samples.
+  void reset();
+
+  // (t, f) => readings (held between samples). Returns true when this call sampled.
+  bool update(double t_s, const std::array<double, kMaxSensors>& f_N);
+
+  const std::array<SensorReading, kMaxSensors>& readings() const { return reading_; }
+  int n_sensors() const { return n_; }
+
+ private:
+  struct Channel {
+    SensorKind kind = SensorKind::PushButton;
+    double activation_N = 0.5;
+    double release_N = 0.5;   // activation − hysteresis
+    double debounce_s = 0.0;
+    double quantum_N = 0.5;
+    int max_level = 1;
+    bool pending = false;     // raw state differs from the reported one since pending_t_s
+    double pending_t_s = 0.0;
+  };
+
+  int n_ = 0;
+  double period_s_ = 0.0;
+  bool sampled_once_ = false;
+  int64_t sample_index_ = 0;  // index of the next sample after t0
+  double t0_s_ = 0.0;
+  std::array<Channel, kMaxSensors> ch_{};
+  std::array<SensorReading, kMaxSensors> reading_{};
+};
+
+}  // namespace phui

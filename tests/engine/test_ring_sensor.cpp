@@ -1,0 +1,109 @@
+// Ring sensor electronics: thresholds, hysteresis, debounce, readout rate, m-bit levels.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+
+#include "engine/ring_sensor.hpp"
+#include "vehicles/vehicle_params.hpp"
+
+namespace phui {
+namespace {
+
+std::array<double, kMaxSensors> force_on(int i, double f) {
+  std::array<double, kMaxSensors> a{};
+  a[i] = f;
+  return a;
+}
+
+TEST(RingSensor, PushButtonThresholdIsStrict) {
+  RingParams ring = paper_ring(0.34, 0.5);
+  RingSensor s(ring);
+  s.update(0.0, force_on(2, 0.5));
+  EXPECT_FALSE(s.readings()[2].active) << "f == activation is not above it";
+  s.update(0.001, force_on(2, 0.5000001));
+  EXPECT_TRUE(s.readings()[2].active);
+  EXPECT_EQ(s.readings()[2].level, 1);
+  for (int j = 0; j < 8; ++j) {
+    if (j != 2) {
+      EXPECT_FALSE(s.readings()[j].active);
+    }
+  }
+}
+
+TEST(RingSensor, HysteresisHoldsUntilTheReleaseLevel) {
+  RingParams ring = paper_ring(0.34, 0.5);
+  for (auto& p : ring.sensors) p.hysteresis_N = 0.2;
+  RingSensor s(ring);
+  double t = 0.0;
+  auto at = [&](double f) {
+    s.update(t, force_on(0, f));
+    t += 0.001;
+    return s.readings()[0].active;
+  };
+  EXPECT_FALSE(at(0.45));
+  EXPECT_TRUE(at(0.6));
+  EXPECT_TRUE(at(0.35)) << "below activation but above activation − hysteresis";
+  EXPECT_TRUE(at(0.31)) << "just above the release level still holds";
+  EXPECT_FALSE(at(0.29));
+  EXPECT_FALSE(at(0.45)) << "must exceed the activation level again";
+}
+
+TEST(RingSensor, DebounceRejectsShortPulses) {
+  RingParams ring = paper_ring(0.34, 0.5);
+  ring.readout_rate_Hz = 1000.0;
+  for (auto& p : ring.sensors) p.debounce_s = 0.010;
+  RingSensor s(ring);
+  int64_t k = 0;
+  auto step = [&](double f) {
+    s.update(0.001 * static_cast<double>(k++), force_on(1, f));
+    return s.readings()[1].active;
+  };
+  // a 5 ms pulse is never reported
+  for (int i = 0; i < 5; ++i) EXPECT_FALSE(step(1.0));
+  for (int i = 0; i < 20; ++i) EXPECT_FALSE(step(0.0));
+  // a long press is reported once it has lasted the debounce time (10 samples after onset)
+  const int64_t onset = k;
+  int64_t reported = -1;
+  for (int i = 0; i < 30; ++i) {
+    if (step(1.0) && reported < 0) reported = k - 1;
+  }
+  EXPECT_EQ(reported - onset, 10);
+}
+
+TEST(RingSensor, ReadoutRateHoldsBetweenSamples) {
+  RingParams ring = paper_ring(0.34, 0.5);
+  ring.readout_rate_Hz = 100.0;  // every 10 ms
+  RingSensor s(ring);
+  EXPECT_TRUE(s.update(0.0, force_on(4, 0.0)));
+  EXPECT_FALSE(s.update(0.003, force_on(4, 2.0)));
+  EXPECT_FALSE(s.readings()[4].active) << "held since the sample at t = 0";
+  EXPECT_FALSE(s.update(0.009, force_on(4, 2.0)));
+  EXPECT_TRUE(s.update(0.010, force_on(4, 2.0)));
+  EXPECT_TRUE(s.readings()[4].active);
+}
+
+TEST(RingSensor, ForceSensorLevelsAreQuantisedAndClamped) {
+  RingParams ring = paper_ring(0.34, 0.5);
+  for (auto& p : ring.sensors) {
+    p.kind = SensorKind::ForceSensor;
+    p.bits = 3;
+    p.quantum_N = 0.5;
+  }
+  RingSensor s(ring);
+  struct Case {
+    double f;
+    int level;
+  };
+  double t = 0.0;
+  for (const Case c : {Case{0.0, 0}, Case{0.49, 0}, Case{0.5, 1}, Case{1.7, 3}, Case{3.49, 6},
+                       Case{3.5, 7}, Case{100.0, 7}, Case{-1.0, 0}, Case{std::nan(""), 0}}) {
+    s.update(t, force_on(0, c.f));
+    t += 0.001;
+    EXPECT_EQ(s.readings()[0].level, c.level) << "f = " << c.f;
+    EXPECT_EQ(s.readings()[0].active, c.level > 0) << "f = " << c.f;
+  }
+}
+
+}  // namespace
+}  // namespace phui
