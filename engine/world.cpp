@@ -1,0 +1,1400 @@
+#include "engine/world.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <variant>
+
+#include "engine/bullet_convert.hpp"
+#include "engine/ring_contact_model.hpp"
+#include "engine/ring_sensor.hpp"
+#include "engine/rng.hpp"
+#include "engine/vehicle_plant.hpp"
+#include "vehicles/stack.hpp"
+#include "vehicles/state_estimator.hpp"
+#include "vehicles/trajectory_generator.hpp"
+#include "vehicles/vehicle_params_json.hpp"
+
+namespace phui {
+
+namespace {
+
+// collision filter groups (bits above Bullet's predefined filters)
+constexpr int kGroupVehicle = 1 << 6;
+constexpr int kGroupHand = 1 << 7;
+constexpr int kGroupGround = 1 << 8;
+constexpr int kGroupDisplay = 1 << 9;
+constexpr int kMaskVehicle = kGroupVehicle | kGroupHand | kGroupGround;
+constexpr int kMaskHand = kGroupVehicle | kGroupHand | kGroupGround;
+constexpr int kMaskGround = kGroupVehicle | kGroupHand;
+
+// btCollisionObject::userIndex: what the object is; userIndex2: its slot
+enum EntityKind : int { kEntityNone = 0, kEntityVehicle = 1, kEntityHand = 2, kEntityGround = 3 };
+
+std::string num(double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", x);
+  return buf;
+}
+
+bool finite_vec(const Vec3& v) { return v.allFinite(); }
+
+bool is_rotation(const Mat3& R) {
+  return R.allFinite() && (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-6 &&
+         R.determinant() > 0.0;
+}
+
+Mat3 inertia_of(const VehicleParams& p) { return p.inertia_diag_kgm2.asDiagonal(); }
+
+// H from W for a force: F_H = R_z(ψ)ᵀ F_W
+Vec3 W_to_H(const Mat3& R_WB, const Vec3& F_W) { return R_WH_of(R_WB).transpose() * F_W; }
+
+TruthWrench make_truth(const Mat3& R_WB, const Vec3& F_W, const Vec3& tau_B) {
+  TruthWrench w;
+  w.F_W_N = F_W;
+  w.F_H_N = W_to_H(R_WB, F_W);
+  w.tau_B_Nm = tau_B;
+  return w;
+}
+
+// FNV-1a over raw bytes of doubles/integers
+struct Hasher {
+  uint64_t h = 0xCBF29CE484222325ull;
+  void bytes(const void* p, size_t n) {
+    const auto* c = static_cast<const unsigned char*>(p);
+    for (size_t i = 0; i < n; ++i) {
+      h ^= c[i];
+      h *= 0x100000001B3ull;
+    }
+  }
+  void add(double x) { bytes(&x, sizeof x); }
+  void add(int64_t x) { bytes(&x, sizeof x); }
+  void add(uint64_t x) { bytes(&x, sizeof x); }
+  void add(int x) { add(static_cast<int64_t>(x)); }
+  void add(uint32_t x) { add(static_cast<uint64_t>(x)); }
+  void add(bool x) { add(static_cast<int64_t>(x ? 1 : 0)); }
+  template <class Derived>
+  void add(const Eigen::MatrixBase<Derived>& m) {
+    for (Eigen::Index r = 0; r < m.rows(); ++r) {
+      for (Eigen::Index c = 0; c < m.cols(); ++c) add(static_cast<double>(m(r, c)));
+    }
+  }
+  template <class T, size_t N>
+  void add(const std::array<T, N>& a) {
+    for (const auto& x : a) add(x);
+  }
+};
+
+}  // namespace
+
+const char* to_string(ContactPartnerKind k) {
+  switch (k) {
+    case ContactPartnerKind::Ground: return "ground";
+    case ContactPartnerKind::Vehicle: return "vehicle";
+    case ContactPartnerKind::Avatar: return "avatar";
+  }
+  return "unknown";
+}
+
+const char* to_string(WorldEventKind k) {
+  switch (k) {
+    case WorldEventKind::ButtonChanged: return "button_changed";
+    case WorldEventKind::ContactBegan: return "contact_began";
+    case WorldEventKind::ContactEnded: return "contact_ended";
+    case WorldEventKind::ActionStarted: return "action_started";
+    case WorldEventKind::ActionFinished: return "action_finished";
+    case WorldEventKind::ActionInterrupted: return "action_interrupted";
+  }
+  return "unknown";
+}
+
+std::string validate_world_def(const WorldDef& d) {
+  if (!std::isfinite(d.physics_dt_s) || d.physics_dt_s <= 0.0 || d.physics_dt_s > 0.05) {
+    return "world.physics_dt_s: must be in (0, 0.05] (got " + num(d.physics_dt_s) + ")";
+  }
+  if (!finite_vec(d.gravity_W_mps2)) return "world.gravity_W_mps2: must be finite";
+  if (!std::isfinite(d.ground_half_extent_m) || d.ground_half_extent_m <= 0.0) {
+    return "world.ground_half_extent_m: must be > 0 (got " + num(d.ground_half_extent_m) + ")";
+  }
+  if (!std::isfinite(d.ground_friction) || d.ground_friction < 0.0) {
+    return "world.ground_friction: must be >= 0 (got " + num(d.ground_friction) + ")";
+  }
+  if (d.solver_iterations < 1 || d.solver_iterations > 1000) {
+    return "world.solver_iterations: must be in [1, 1000] (got " + std::to_string(d.solver_iterations) + ")";
+  }
+  if (d.reserve_vehicles < 0 || d.reserve_avatars < 0 || d.event_capacity < 0) {
+    return "world.reserve_vehicles/reserve_avatars/event_capacity: must be >= 0";
+  }
+  if (const std::string e = validate_wind_params(d.wind); !e.empty()) return "world." + e;
+  return "";
+}
+
+// ---- internals --------------------------------------------------------------------------
+
+struct World::Impl {
+  btDefaultCollisionConfiguration config;
+  btCollisionDispatcher dispatcher{&config};
+  btDbvtBroadphase broadphase;
+  btSequentialImpulseConstraintSolver solver;
+  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
+  std::unique_ptr<btBoxShape> ground_shape;
+  std::unique_ptr<btRigidBody> ground;
+};
+
+struct World::VehicleSlot {
+  bool alive = false;
+  uint32_t generation = 0;
+  VehicleDef def;
+  VehicleParams plant_params;
+  std::unique_ptr<VehiclePlant> plant;
+  std::unique_ptr<Stack> stack;
+  std::unique_ptr<RingContactModel> ring_model;
+  std::unique_ptr<RingSensor> ring_sensor;
+  std::unique_ptr<MotionCapture> mocap;
+  std::unique_ptr<Imu> imu;
+  std::unique_ptr<StateEstimator> estimator;
+  std::unique_ptr<Wind> wind;
+  std::vector<Disturbance> disturbances;  // reserved
+  int steps_per_tick = 1;
+  int64_t first_step = 0;  // step count when added (control ticks are counted from here)
+  double control_dt_s = 0.002;
+  bool armed = true;
+
+  // manual control
+  std::array<double, kNumRotors> manual_cmd{};
+  bool manual_enabled = false;
+
+  // pre-step state and the known (non-contact) forces of this step
+  Vec3 p0 = Vec3::Zero(), v0 = Vec3::Zero(), w0_W = Vec3::Zero();
+  Mat3 R0 = Mat3::Identity();
+  RotorWrench rotor;
+  Vec3 F_known_W = Vec3::Zero();    // disturbances, drag, rotor extras, grips (W)
+  Vec3 tau_known_B = Vec3::Zero();  // their moment about the CoM (B)
+  Vec3 F_int_W = Vec3::Zero();      // avatar part (grips now, contacts after the step)
+  Vec3 tau_int_B = Vec3::Zero();
+  Vec3 F_contact_W = Vec3::Zero();  // all Bullet contacts
+  Vec3 tau_contact_W = Vec3::Zero();  // about p0 in W
+  RingLoad ring_load;
+
+  // contact partners (for began/ended events)
+  std::array<ContactPartner, kMaxContactPartners> partners{}, partners_prev{};
+  int n_partners = 0, n_partners_prev = 0;
+
+  VehicleSnapshot snap;
+
+  VehicleId id(int index) const { return VehicleId{index, generation}; }
+};
+
+struct World::AvatarSlot {
+  bool alive = false;
+  uint32_t generation = 0;
+  AvatarDef def;
+  std::unique_ptr<Avatar> avatar;
+  std::vector<AvatarAction> script;  // not yet started, sorted by start_s (stable)
+  VehicleId target;                  // vehicle of the current action
+  // contacts of the hand this step
+  Vec3 contact_on_hand_W = Vec3::Zero();
+  bool touching_target = false;
+  bool touching_any = false;
+  AvatarSnapshot snap;
+};
+
+struct World::QueuedCommand {
+  enum class Kind : uint8_t { Act, ClearActions, Trajectory, Params, Armed, AddDisturbance,
+                              ClearDisturbances, Manual };
+  Kind kind = Kind::Act;
+  VehicleId vehicle;
+  AvatarId avatar;
+  AvatarAction action;
+  TrajectorySpec trajectory;
+  std::unique_ptr<VehicleParams> params;  // only for Params (VehicleParams is large)
+  Disturbance disturbance;
+  std::array<double, kNumRotors> rotor{};
+  bool flag = false;
+};
+
+World::World(const WorldDef& def) : def_(def) {
+  if (const std::string e = validate_world_def(def); !e.empty()) throw std::invalid_argument(e);
+  impl_ = std::make_unique<Impl>();
+  btDiscreteDynamicsWorld& w = impl_->world;
+  w.setGravity(to_bt(def.gravity_W_mps2));
+  btContactSolverInfo& info = w.getSolverInfo();
+  info.m_numIterations = def.solver_iterations;
+  // deterministic solver order (no SOLVER_RANDMIZE_ORDER); two friction directions so
+  // that tangential pushes are resisted in both directions of the tangent plane
+  info.m_solverMode = SOLVER_USE_WARMSTARTING | SOLVER_SIMD | SOLVER_USE_2_FRICTION_DIRECTIONS;
+  w.getDispatchInfo().m_deterministicOverlappingPairs = true;
+  w.setForceUpdateAllAabbs(false);  // static objects keep their AABB
+
+  if (def.ground) {
+    const double E = def.ground_half_extent_m;
+    impl_->ground_shape = std::make_unique<btBoxShape>(btVector3(E, E, 0.5));
+    btRigidBody::btRigidBodyConstructionInfo gi(0.0, nullptr, impl_->ground_shape.get());
+    gi.m_friction = def.ground_friction;
+    btTransform T;
+    T.setIdentity();
+    T.setOrigin(btVector3(0.0, 0.0, -0.5));  // top face at z = 0
+    gi.m_startWorldTransform = T;
+    impl_->ground = std::make_unique<btRigidBody>(gi);
+    impl_->ground->setUserIndex(kEntityGround);
+    impl_->ground->setUserIndex2(-1);
+    w.addRigidBody(impl_->ground.get(), kGroupGround, kMaskGround);
+  }
+  vehicles_.reserve(static_cast<size_t>(def.reserve_vehicles));
+  avatars_.reserve(static_cast<size_t>(def.reserve_avatars));
+  queue_.reserve(64);
+  events_.reserve(static_cast<size_t>(std::min(def.event_capacity, 4096)));
+}
+
+World::~World() {
+  // remove Bullet objects before they are destroyed
+  if (impl_) {
+    for (auto& s : vehicles_) {
+      if (s && s->alive) impl_->world.removeRigidBody(s->plant->body());
+    }
+    for (auto& a : avatars_) {
+      if (a && a->alive) {
+        impl_->world.removeRigidBody(a->avatar->hand());
+        impl_->world.removeCollisionObject(a->avatar->display_body());
+      }
+    }
+    if (impl_->ground) impl_->world.removeRigidBody(impl_->ground.get());
+  }
+}
+
+double World::time_s() const { return static_cast<double>(steps_) * def_.physics_dt_s; }
+
+World::VehicleSlot* World::slot(VehicleId id) {
+  if (id.index < 0 || id.index >= static_cast<int>(vehicles_.size())) return nullptr;
+  VehicleSlot* s = vehicles_[id.index].get();
+  return (s && s->alive && s->generation == id.generation) ? s : nullptr;
+}
+const World::VehicleSlot* World::slot(VehicleId id) const {
+  return const_cast<World*>(this)->slot(id);
+}
+World::AvatarSlot* World::slot(AvatarId id) {
+  if (id.index < 0 || id.index >= static_cast<int>(avatars_.size())) return nullptr;
+  AvatarSlot* s = avatars_[id.index].get();
+  return (s && s->alive && s->generation == id.generation) ? s : nullptr;
+}
+const World::AvatarSlot* World::slot(AvatarId id) const { return const_cast<World*>(this)->slot(id); }
+
+// ---- vehicles ---------------------------------------------------------------------------
+
+namespace {
+
+std::string check_plant_def(const PlantDef& d) {
+  if (!finite_vec(d.body_half_extents_m) || d.body_half_extents_m.minCoeff() <= 0.0)
+    return "plant_def.body_half_extents_m: must be > 0";
+  if (!std::isfinite(d.arm_half_width_m) || d.arm_half_width_m <= 0.0)
+    return "plant_def.arm_half_width_m: must be > 0 (got " + num(d.arm_half_width_m) + ")";
+  if (d.ring_segments < 8 || d.ring_segments > 256)
+    return "plant_def.ring_segments: must be in [8, 256] (got " + std::to_string(d.ring_segments) + ")";
+  if (!std::isfinite(d.friction) || d.friction < 0.0) return "plant_def.friction: must be >= 0";
+  if (!std::isfinite(d.restitution) || d.restitution < 0.0 || d.restitution > 1.0)
+    return "plant_def.restitution: must be in [0, 1]";
+  if (!std::isfinite(d.rotor_drag_Ns_per_m_radps) || d.rotor_drag_Ns_per_m_radps < 0.0)
+    return "plant_def.rotor_drag_Ns_per_m_radps: must be >= 0";
+  if (!std::isfinite(d.prop_radius_m) || d.prop_radius_m <= 0.0)
+    return "plant_def.prop_radius_m: must be > 0";
+  if (!std::isfinite(d.ground_effect_max_gain) || d.ground_effect_max_gain < 1.0)
+    return "plant_def.ground_effect_max_gain: must be >= 1 (got " + num(d.ground_effect_max_gain) + ")";
+  return "";
+}
+
+// physics steps per control tick, or 0 if not an integer
+int steps_per_tick(double control_rate_Hz, double dt_s) {
+  if (!std::isfinite(control_rate_Hz) || control_rate_Hz <= 0.0) return 0;
+  const double n = 1.0 / (control_rate_Hz * dt_s);
+  const double r = std::round(n);
+  if (r < 1.0 || std::abs(n - r) > 1e-9 * r) return 0;
+  return static_cast<int>(r);
+}
+
+}  // namespace
+
+Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
+  const std::string where = "add_vehicle('" + def.name + "'): ";
+  auto fail = [&](const std::string& msg) { return Result<VehicleId>::failure(where + msg); };
+
+  // validation
+  if (def.name.empty()) return fail("name: must not be empty");
+  if (vehicle_by_name(def.name)) return fail("name: a vehicle with this name exists already");
+  if (std::string e = validate_vehicle_params(def.nominal); !e.empty()) return fail("nominal: " + e);
+  const VehicleParams plant_params = def.plant ? *def.plant : def.nominal;
+  if (def.plant) {
+    if (std::string e = validate_vehicle_params(plant_params); !e.empty()) return fail("plant: " + e);
+  }
+  if (plant_params.ring.sensors.size() != def.nominal.ring.sensors.size()) {
+    return fail("plant.ring.sensors: the plant has " + std::to_string(plant_params.ring.sensors.size()) +
+                " sensors but the nominal ring " + std::to_string(def.nominal.ring.sensors.size()));
+  }
+  const int spt = steps_per_tick(def.nominal.control_rate_Hz, def_.physics_dt_s);
+  if (spt == 0) {
+    return fail("nominal.control_rate_Hz: " + num(def.nominal.control_rate_Hz) +
+                " Hz is not the physics rate " + num(1.0 / def_.physics_dt_s) +
+                " Hz divided by an integer (physics steps per control tick must be an integer)");
+  }
+  if (!finite_vec(def.p_W_m)) return fail("p_W_m: must be finite");
+  if (!is_rotation(def.R_WB)) return fail("R_WB: must be a rotation matrix");
+  if (!finite_vec(def.v_W_mps)) return fail("v_W_mps: must be finite");
+  if (!finite_vec(def.omega_B_radps)) return fail("omega_B_radps: must be finite");
+  if (std::string e = validate_trajectory_spec(def.trajectory); !e.empty()) return fail("trajectory: " + e);
+  if (std::string e = check_plant_def(def.plant_def); !e.empty()) return fail(e);
+  MocapParams mocap_p = def.sensors.mocap;
+  ImuParams imu_p = def.sensors.imu;
+  StateEstimatorParams est_p = def.sensors.estimator;
+  const double t_now = time_s();
+  const double g = def_.gravity_W_mps2.norm();
+  if (def.sensors.mode == SensorMode::Simulated) {
+    mocap_p.noise_enabled = mocap_p.noise_enabled && def.sensors.noise;
+    mocap_p.start_time_s = t_now;
+    imu_p.noise_enabled = imu_p.noise_enabled && def.sensors.noise;
+    imu_p.start_time_s = t_now;
+    if (g > 0.0) imu_p.gravity_mps2 = g;  // specific force is computed from the true gravity
+    est_p.mode = EstimatorMode::Filter;
+    if (std::string e = validate_mocap_params(mocap_p); !e.empty()) return fail("sensors." + e);
+    if (std::string e = validate_imu_params(imu_p); !e.empty()) return fail("sensors." + e);
+  } else {
+    est_p.mode = EstimatorMode::PassThrough;
+  }
+  if (std::string e = validate_state_estimator_params(est_p); !e.empty()) return fail("sensors." + e);
+  if (def.airframe_drag) {
+    if (std::string e = validate_drag_params(def.drag); !e.empty()) return fail(e);
+  }
+  for (size_t i = 0; i < def.disturbances.size(); ++i) {
+    if (std::string e = validate_disturbance(def.disturbances[i]); !e.empty()) {
+      return fail("disturbances[" + std::to_string(i) + "]: " + e);
+    }
+  }
+
+  // slot
+  int index = -1;
+  for (size_t i = 0; i < vehicles_.size(); ++i) {
+    if (!vehicles_[i]->alive) {
+      index = static_cast<int>(i);
+      break;
+    }
+  }
+  if (index < 0) {
+    vehicles_.push_back(std::make_unique<VehicleSlot>());
+    index = static_cast<int>(vehicles_.size()) - 1;
+  }
+  VehicleSlot& s = *vehicles_[index];
+  const uint32_t generation = s.generation + 1;
+  s = VehicleSlot{};
+  s.generation = generation;
+  s.def = def;
+  s.plant_params = plant_params;
+  s.steps_per_tick = spt;
+  s.control_dt_s = spt * def_.physics_dt_s;
+  s.first_step = steps_;
+  s.armed = def.armed;
+
+  const uint64_t key = stable_hash(def.name);
+  s.plant = std::make_unique<VehiclePlant>(plant_params, def.plant_def, def.p_W_m, def.R_WB, def.v_W_mps,
+                                           def.omega_B_radps, std::max(g, 1e-9), def_.physics_dt_s);
+  btRigidBody* body = s.plant->body();
+  body->setUserIndex(kEntityVehicle);
+  body->setUserIndex2(index);
+  impl_->world.addRigidBody(body, kGroupVehicle, kMaskVehicle);
+
+  s.ring_model = std::make_unique<RingContactModel>(plant_params.ring);
+  s.ring_sensor = std::make_unique<RingSensor>(plant_params.ring);
+  s.estimator = std::make_unique<StateEstimator>(est_p);
+  if (def.sensors.mode == SensorMode::Simulated) {
+    s.mocap = std::make_unique<MotionCapture>(mocap_p, derive_seed(def_.seed, stream::kMotionCapture, key));
+    s.imu = std::make_unique<Imu>(imu_p, derive_seed(def_.seed, stream::kImu, key));
+  }
+  const WindParams& wp = def_.wind;
+  const bool still_air = wp.mean_W_mps.isZero(0.0) && wp.wind_speed_at_6m_mps == 0.0 && wp.gusts.empty();
+  if (!still_air) s.wind = std::make_unique<Wind>(wp, derive_seed(def_.seed, stream::kWind, key), t_now);
+  s.disturbances = def.disturbances;
+  s.disturbances.reserve(std::max<size_t>(16, def.disturbances.size()));
+  s.manual_cmd = s.plant->rotor_speed_radps();
+  s.manual_enabled = true;
+
+  // initial measurement: the estimator starts initialised at the true initial state (as
+  // after an on-ground initialisation), so the stack can reset on it
+  StateEstimate truth;
+  truth.t_s = t_now;
+  truth.p_W_m = def.p_W_m;
+  truth.v_W_mps = def.v_W_mps;
+  truth.R_WB = def.R_WB;
+  truth.omega_B_radps = def.omega_B_radps;
+  truth.pose_valid = true;
+  if (def.sensors.mode == SensorMode::Simulated) {
+    s.estimator->on_pose(PoseSample{t_now, def.p_W_m, def.R_WB});
+  } else {
+    s.estimator->on_truth(truth);
+  }
+
+  // snapshot at t_now
+  VehicleSnapshot& sn = s.snap;
+  sn.id = s.id(index);
+  sn.name = def.name;
+  sn.t_s = t_now;
+  sn.armed = def.armed;
+  sn.control = def.control;
+  sn.p_W_m = def.p_W_m;
+  sn.v_W_mps = def.v_W_mps;
+  sn.R_WB = def.R_WB;
+  sn.omega_B_radps = def.omega_B_radps;
+  sn.n_sensors = static_cast<int>(plant_params.ring.sensors.size());
+  sn.rotor_speed_radps = s.plant->rotor_speed_radps();
+  {
+    const RotorWrench rw = s.plant->rotor_wrench(def.p_W_m, def.R_WB, def.v_W_mps, def.R_WB * def.omega_B_radps,
+                                                 Vec3::Zero(), std::numeric_limits<double>::quiet_NaN());
+    sn.thrust_applied_N = rw.thrust_N;
+    sn.torque_applied_B_Nm = rw.torque_B_Nm;
+  }
+  Measurement& m = sn.measurement;
+  write_state(s.estimator->estimate(t_now), m);
+  m.n_sensors = sn.n_sensors;
+  m.applied.valid = true;
+  m.applied.thrust_N = sn.thrust_applied_N;
+  m.applied.torque_B_Nm = sn.torque_applied_B_Nm;
+
+  if (def.control == VehicleControl::Stack) {
+    s.stack = std::make_unique<Stack>(def.nominal);
+    s.stack->set_armed(def.armed);
+    s.stack->reset(m);
+    s.stack->set_trajectory(def.trajectory, t_now);
+    sn.telemetry = s.stack->telemetry();
+    // until the first tick the motors keep their initial speeds
+    sn.command.rotor_speed_radps = s.plant->rotor_speed_radps();
+    sn.command.thrust_N = sn.thrust_applied_N;
+    sn.command.torque_B_Nm = sn.torque_applied_B_Nm;
+    sn.command.motors_enabled = true;
+  } else {
+    sn.command.rotor_speed_radps = s.manual_cmd;
+    sn.command.motors_enabled = true;
+  }
+  s.alive = true;
+  ++n_vehicles_;
+  return s.id(index);
+}
+
+bool World::remove_vehicle(VehicleId id) {
+  VehicleSlot* s = slot(id);
+  if (!s) return false;
+  impl_->world.removeRigidBody(s->plant->body());
+  const uint32_t gen = s->generation;
+  *s = VehicleSlot{};
+  s->generation = gen;  // the next occupant increments it
+  s->alive = false;
+  --n_vehicles_;
+  // drop queued commands for it
+  std::erase_if(queue_, [&](const QueuedCommand& q) { return q.vehicle == id && q.kind != QueuedCommand::Kind::Act; });
+  return true;
+}
+
+// ---- avatars ----------------------------------------------------------------------------
+
+Result<AvatarId> World::add_avatar(const AvatarDef& def) {
+  const std::string where = "add_avatar('" + def.name + "'): ";
+  auto fail = [&](const std::string& msg) { return Result<AvatarId>::failure(where + msg); };
+  if (def.name.empty()) return fail("name: must not be empty");
+  if (avatar_by_name(def.name)) return fail("name: an avatar with this name exists already");
+  struct Pos {
+    const char* name;
+    double v;
+  };
+  const Pos positive[] = {{"hand_radius_m", def.hand_radius_m},
+                          {"hand_mass_kg", def.hand_mass_kg},
+                          {"stiffness_Npm", def.stiffness_Npm},
+                          {"max_force_N", def.max_force_N},
+                          {"max_hand_speed_mps", def.max_hand_speed_mps},
+                          {"standoff_m", def.standoff_m},
+                          {"approach_timeout_s", def.approach_timeout_s},
+                          {"grip_stiffness_Npm", def.grip_stiffness_Npm},
+                          {"contact_stiffness_Npm", def.contact_stiffness_Npm},
+                          {"body_height_m", def.body_height_m},
+                          {"body_radius_m", def.body_radius_m}};
+  for (const Pos& p : positive) {
+    if (!std::isfinite(p.v) || p.v <= 0.0) return fail(std::string(p.name) + ": must be > 0 (got " + num(p.v) + ")");
+  }
+  const Pos nonneg[] = {{"hand_friction", def.hand_friction},
+                        {"damping_ratio", def.damping_ratio},
+                        {"grip_damping_ratio", def.grip_damping_ratio},
+                        {"contact_damping_Nspm", def.contact_damping_Nspm}};
+  for (const Pos& p : nonneg) {
+    if (!std::isfinite(p.v) || p.v < 0.0) return fail(std::string(p.name) + ": must be >= 0 (got " + num(p.v) + ")");
+  }
+  if (!std::isfinite(def.damping_Nspm)) return fail("damping_Nspm: must be finite (< 0: from damping_ratio)");
+  if (!finite_vec(def.home_W_m)) return fail("home_W_m: must be finite");
+  if (!finite_vec(def.body_W_m)) return fail("body_W_m: must be finite");
+
+  int index = -1;
+  for (size_t i = 0; i < avatars_.size(); ++i) {
+    if (!avatars_[i]->alive) {
+      index = static_cast<int>(i);
+      break;
+    }
+  }
+  if (index < 0) {
+    avatars_.push_back(std::make_unique<AvatarSlot>());
+    index = static_cast<int>(avatars_.size()) - 1;
+  }
+  AvatarSlot& a = *avatars_[index];
+  const uint32_t generation = a.generation + 1;
+  a = AvatarSlot{};
+  a.generation = generation;
+  a.def = def;
+  a.avatar = std::make_unique<Avatar>(def, def_.physics_dt_s);
+  a.script.reserve(64);
+  btRigidBody* hand = a.avatar->hand();
+  hand->setUserIndex(kEntityHand);
+  hand->setUserIndex2(index);
+  impl_->world.addRigidBody(hand, kGroupHand, kMaskHand);
+  hand->setGravity(btVector3(0.0, 0.0, 0.0));  // the arm carries the hand
+  btCollisionObject* body = a.avatar->display_body();
+  body->setUserIndex(kEntityNone);
+  impl_->world.addCollisionObject(body, kGroupDisplay, 0);
+  a.alive = true;
+  ++n_avatars_;
+
+  AvatarSnapshot& sn = a.snap;
+  sn.id = AvatarId{index, generation};
+  sn.name = def.name;
+  sn.t_s = time_s();
+  sn.hand_p_W_m = def.home_W_m;
+  sn.hand_radius_m = def.hand_radius_m;
+  sn.target_W_m = def.home_W_m;
+  sn.body_W_m = def.body_W_m;
+  sn.body_height_m = def.body_height_m;
+  sn.body_radius_m = def.body_radius_m;
+  return sn.id;
+}
+
+bool World::remove_avatar(AvatarId id) {
+  AvatarSlot* a = slot(id);
+  if (!a) return false;
+  impl_->world.removeRigidBody(a->avatar->hand());
+  impl_->world.removeCollisionObject(a->avatar->display_body());
+  const uint32_t gen = a->generation;
+  *a = AvatarSlot{};
+  a->generation = gen;
+  a->alive = false;
+  --n_avatars_;
+  std::erase_if(queue_, [&](const QueuedCommand& q) { return q.avatar == id; });
+  return true;
+}
+
+// ---- commands ---------------------------------------------------------------------------
+
+namespace {
+
+bool needs_vehicle(AvatarActionKind k) {
+  return k == AvatarActionKind::PushSensor || k == AvatarActionKind::PushAngle ||
+         k == AvatarActionKind::Impact || k == AvatarActionKind::Pull;
+}
+
+}  // namespace
+
+std::string World::act(AvatarId avatar, const AvatarAction& action) {
+  const std::string where = "act: ";
+  if (!slot(avatar)) return where + "unknown or removed avatar id " + std::to_string(avatar.index);
+  if (!std::isfinite(action.start_s)) return where + "start_s: must be finite";
+  if (needs_vehicle(action.kind) || (action.kind == AvatarActionKind::PushPoint && action.vehicle.valid())) {
+    const VehicleSlot* v = slot(action.vehicle);
+    if (!v) return where + to_string(action.kind) + ": unknown or removed vehicle id " + std::to_string(action.vehicle.index);
+    if (action.kind == AvatarActionKind::PushSensor) {
+      const int n = static_cast<int>(v->plant_params.ring.sensors.size());
+      if (action.sensor < 1 || action.sensor > n) {
+        return where + "sensor: must be in [1, " + std::to_string(n) + "] (got " + std::to_string(action.sensor) + ")";
+      }
+    }
+  }
+  if (action.kind == AvatarActionKind::PushPoint) {
+    if (!finite_vec(action.point_W_m)) return where + "point_W_m: must be finite";
+    if (!finite_vec(action.direction_W) || action.direction_W.norm() < 1e-9)
+      return where + "direction_W: must be a finite nonzero vector";
+    if (action.follow && !action.vehicle.valid()) return where + "follow: PushPoint needs a vehicle to follow";
+  }
+  if (!std::isfinite(action.angle_rad)) return where + "angle_rad: must be finite";
+  if (!std::isfinite(action.force_N) || action.force_N < 0.0)
+    return where + "force_N: must be >= 0 (got " + num(action.force_N) + ")";
+  if (std::isnan(action.duration_s) || action.duration_s <= 0.0)
+    return where + "duration_s: must be > 0 (infinity: until the next action) (got " + num(action.duration_s) + ")";
+  if (action.kind == AvatarActionKind::Impact && (!std::isfinite(action.speed_mps) || action.speed_mps <= 0.0))
+    return where + "speed_mps: must be > 0 (got " + num(action.speed_mps) + ")";
+  QueuedCommand q;
+  q.kind = QueuedCommand::Kind::Act;
+  q.avatar = avatar;
+  q.action = action;
+  if (action.kind == AvatarActionKind::PushPoint) q.action.direction_W = action.direction_W.normalized();
+  queue_.push_back(std::move(q));
+  return "";
+}
+
+std::string World::clear_actions(AvatarId avatar) {
+  if (!slot(avatar)) return "clear_actions: unknown or removed avatar id " + std::to_string(avatar.index);
+  QueuedCommand q;
+  q.kind = QueuedCommand::Kind::ClearActions;
+  q.avatar = avatar;
+  queue_.push_back(std::move(q));
+  return "";
+}
+
+std::string World::set_trajectory(VehicleId id, const TrajectorySpec& spec) {
+  const VehicleSlot* s = slot(id);
+  if (!s) return "set_trajectory: unknown or removed vehicle id " + std::to_string(id.index);
+  if (!s->stack) return "set_trajectory: vehicle '" + s->def.name + "' is manually controlled";
+  if (std::string e = validate_trajectory_spec(spec); !e.empty()) return "set_trajectory: " + e;
+  QueuedCommand q;
+  q.kind = QueuedCommand::Kind::Trajectory;
+  q.vehicle = id;
+  q.trajectory = spec;
+  queue_.push_back(std::move(q));
+  return "";
+}
+
+std::string World::set_params(VehicleId id, const VehicleParams& nominal) {
+  const VehicleSlot* s = slot(id);
+  if (!s) return "set_params: unknown or removed vehicle id " + std::to_string(id.index);
+  if (std::string e = validate_vehicle_params(nominal); !e.empty()) return "set_params: " + e;
+  if (nominal.ring.sensors.size() != s->plant_params.ring.sensors.size())
+    return "set_params: ring.sensors: the plant has " + std::to_string(s->plant_params.ring.sensors.size()) + " sensors";
+  if (steps_per_tick(nominal.control_rate_Hz, def_.physics_dt_s) == 0)
+    return "set_params: control_rate_Hz: " + num(nominal.control_rate_Hz) +
+           " Hz is not the physics rate divided by an integer";
+  QueuedCommand q;
+  q.kind = QueuedCommand::Kind::Params;
+  q.vehicle = id;
+  q.params = std::make_unique<VehicleParams>(nominal);
+  queue_.push_back(std::move(q));
+  return "";
+}
+
+std::string World::set_armed(VehicleId id, bool armed) {
+  if (!slot(id)) return "set_armed: unknown or removed vehicle id " + std::to_string(id.index);
+  QueuedCommand q;
+  q.kind = QueuedCommand::Kind::Armed;
+  q.vehicle = id;
+  q.flag = armed;
+  queue_.push_back(std::move(q));
+  return "";
+}
+
+std::string World::add_disturbance(VehicleId id, const Disturbance& d) {
+  if (!slot(id)) return "add_disturbance: unknown or removed vehicle id " + std::to_string(id.index);
+  if (std::string e = validate_disturbance(d); !e.empty()) return "add_disturbance: " + e;
+  QueuedCommand q;
+  q.kind = QueuedCommand::Kind::AddDisturbance;
+  q.vehicle = id;
+  q.disturbance = d;
+  queue_.push_back(std::move(q));
+  return "";
+}
+
+std::string World::clear_disturbances(VehicleId id) {
+  if (!slot(id)) return "clear_disturbances: unknown or removed vehicle id " + std::to_string(id.index);
+  QueuedCommand q;
+  q.kind = QueuedCommand::Kind::ClearDisturbances;
+  q.vehicle = id;
+  queue_.push_back(std::move(q));
+  return "";
+}
+
+std::string World::set_manual_rotor_speeds(VehicleId id, const std::array<double, kNumRotors>& omega,
+                                           bool motors_enabled) {
+  const VehicleSlot* s = slot(id);
+  if (!s) return "set_manual_rotor_speeds: unknown or removed vehicle id " + std::to_string(id.index);
+  if (s->stack) return "set_manual_rotor_speeds: vehicle '" + s->def.name + "' is stack-controlled";
+  for (int i = 0; i < kNumRotors; ++i) {
+    if (!std::isfinite(omega[i]) || omega[i] < 0.0)
+      return "set_manual_rotor_speeds: omega_radps[" + std::to_string(i) + "]: must be >= 0 (got " + num(omega[i]) + ")";
+  }
+  QueuedCommand q;
+  q.kind = QueuedCommand::Kind::Manual;
+  q.vehicle = id;
+  q.rotor = omega;
+  q.flag = motors_enabled;
+  queue_.push_back(std::move(q));
+  return "";
+}
+
+void World::apply_queued_commands() {
+  // (queued commands, in call order) => stacks, scripts, disturbances
+  const double t = time_s();
+  for (QueuedCommand& q : queue_) {
+    switch (q.kind) {
+      case QueuedCommand::Kind::Act: {
+        AvatarSlot* a = slot(q.avatar);
+        if (!a) break;
+        auto it = std::upper_bound(a->script.begin(), a->script.end(), q.action.start_s,
+                                   [](double t0, const AvatarAction& x) { return t0 < x.start_s; });
+        a->script.insert(it, q.action);
+        break;
+      }
+      case QueuedCommand::Kind::ClearActions: {
+        if (AvatarSlot* a = slot(q.avatar)) a->script.clear();
+        break;
+      }
+      case QueuedCommand::Kind::Trajectory: {
+        VehicleSlot* s = slot(q.vehicle);
+        if (s && s->stack) {
+          s->stack->set_trajectory(q.trajectory, t);
+          s->def.trajectory = q.trajectory;
+        }
+        break;
+      }
+      case QueuedCommand::Kind::Params: {
+        VehicleSlot* s = slot(q.vehicle);
+        if (s && q.params) {
+          s->def.nominal = *q.params;
+          if (s->stack) s->stack->set_params(*q.params);
+          s->steps_per_tick = steps_per_tick(q.params->control_rate_Hz, def_.physics_dt_s);
+          s->control_dt_s = s->steps_per_tick * def_.physics_dt_s;
+          s->first_step = steps_;  // control ticks restart from now
+        }
+        break;
+      }
+      case QueuedCommand::Kind::Armed: {
+        VehicleSlot* s = slot(q.vehicle);
+        if (s) {
+          s->armed = q.flag;
+          s->snap.armed = q.flag;
+          if (s->stack) s->stack->set_armed(q.flag);
+        }
+        break;
+      }
+      case QueuedCommand::Kind::AddDisturbance: {
+        if (VehicleSlot* s = slot(q.vehicle)) s->disturbances.push_back(q.disturbance);
+        break;
+      }
+      case QueuedCommand::Kind::ClearDisturbances: {
+        if (VehicleSlot* s = slot(q.vehicle)) s->disturbances.clear();
+        break;
+      }
+      case QueuedCommand::Kind::Manual: {
+        if (VehicleSlot* s = slot(q.vehicle)) {
+          s->manual_cmd = q.rotor;
+          s->manual_enabled = q.flag;
+        }
+        break;
+      }
+    }
+  }
+  queue_.clear();
+}
+
+// ---- step -------------------------------------------------------------------------------
+
+void World::step() {
+  pre_update();
+  // (forces applied above) => one Bullet step of exactly dt (maxSubSteps = 0)
+  impl_->world.stepSimulation(def_.physics_dt_s, 0);
+  ++steps_;
+  post_update();
+}
+
+void World::step_for(double seconds) {
+  if (!std::isfinite(seconds) || seconds <= 0.0) return;
+  const int64_t n = std::llround(seconds / def_.physics_dt_s);
+  for (int64_t i = 0; i < n; ++i) step();
+}
+
+void World::push_event(const WorldEvent& e) {
+  if (static_cast<int64_t>(events_.size()) >= def_.event_capacity) {
+    ++events_dropped_;
+    return;
+  }
+  events_.push_back(e);
+}
+
+namespace {
+
+AvatarVehicleView view_of(const VehiclePlant& plant) {
+  AvatarVehicleView v;
+  v.present = true;
+  v.p_W_m = plant.p_W_m();
+  v.R_WB = plant.R_WB();
+  v.v_W_mps = plant.v_W_mps();
+  v.omega_W_radps = plant.omega_W_radps();
+  return v;
+}
+
+}  // namespace
+
+void World::pre_update() {
+  // (queued commands, scripts, motor commands, disturbances) => forces on the Bullet bodies
+  apply_queued_commands();
+  const double t = time_s();
+  const double dt = def_.physics_dt_s;
+
+  // vehicles: pre-step state, accumulators
+  for (auto& sp : vehicles_) {
+    VehicleSlot& s = *sp;
+    if (!s.alive) continue;
+    s.p0 = s.plant->p_W_m();
+    s.R0 = s.plant->R_WB();
+    s.v0 = s.plant->v_W_mps();
+    s.w0_W = s.plant->omega_W_radps();
+    s.F_known_W.setZero();
+    s.tau_known_B.setZero();
+    s.F_int_W.setZero();
+    s.tau_int_B.setZero();
+    s.F_contact_W.setZero();
+    s.tau_contact_W.setZero();
+    s.ring_load = RingLoad{};
+    s.snap.n_contacts = 0;
+    s.snap.contacts_not_listed = 0;
+    s.n_partners = 0;
+  }
+
+  // avatars: start due actions, arm and grip forces
+  for (size_t ai = 0; ai < avatars_.size(); ++ai) {
+    AvatarSlot& a = *avatars_[ai];
+    if (!a.alive) continue;
+    size_t n_due = 0;
+    while (n_due < a.script.size() && a.script[n_due].start_s <= t + 1e-12) ++n_due;
+    for (size_t k = 0; k < n_due; ++k) {
+      const AvatarAction& act = a.script[k];
+      AvatarContactSpec spec;
+      const VehicleSlot* v = slot(act.vehicle);
+      if (act.kind == AvatarActionKind::PushSensor && v) {
+        const SensorParams& sp = v->plant_params.ring.sensors[act.sensor - 1];
+        Vec3 dir(sp.position_B_m.x(), sp.position_B_m.y(), 0.0);
+        Vec3 n(sp.normal_B.x(), sp.normal_B.y(), 0.0);
+        dir = dir.norm() > 1e-12 ? Vec3(dir.normalized()) : Vec3(-n.normalized());
+        spec.c = dir * v->plant_params.ring.radius_m;
+        spec.d = n.norm() > 1e-12 ? Vec3(n.normalized()) : Vec3(-dir);
+        spec.surface_offset_m = v->plant_params.ring.tube_radius_m;
+      } else if (act.kind == AvatarActionKind::PushPoint) {
+        if (v && act.follow) {
+          const Mat3 R = v->plant->R_WB();
+          spec.c = R.transpose() * (act.point_W_m - v->plant->p_W_m());
+          spec.d = R.transpose() * act.direction_W;
+        } else {
+          spec.vehicle_relative = false;
+          spec.c = act.point_W_m;
+          spec.d = act.direction_W;
+        }
+        spec.surface_offset_m = 0.0;
+      } else if (v) {
+        const Vec3 u(std::cos(act.angle_rad), std::sin(act.angle_rad), 0.0);
+        spec.c = u * v->plant_params.ring.radius_m;
+        spec.d = -u;
+        spec.surface_offset_m = v->plant_params.ring.tube_radius_m;
+      }
+      // the vehicle the hand works on (Release/Retreat keep it: Release backs off from it;
+      // a PushPoint without follow is a fixed point in W, but its contacts still count)
+      if (act.kind != AvatarActionKind::Release && act.kind != AvatarActionKind::Retreat) {
+        a.target = act.vehicle;
+      }
+      a.avatar->start(act, spec, t);
+    }
+    if (n_due > 0) a.script.erase(a.script.begin(), a.script.begin() + static_cast<std::ptrdiff_t>(n_due));
+
+    AvatarVehicleView view;
+    VehicleSlot* target = slot(a.target);
+    if (target) view = view_of(*target->plant);
+    const GripForce grip = a.avatar->pre_step(t, view);
+    if (grip.active && target) {
+      // the grip acts on the ring: a known interaction force, applied before the step
+      VehicleSlot& s = *target;
+      const Vec3 r_W = grip.point_W_m - s.p0;
+      s.plant->body()->applyForce(to_bt(grip.F_on_vehicle_W_N), to_bt(r_W));
+      const Vec3 tau_B = s.R0.transpose() * r_W.cross(grip.F_on_vehicle_W_N);
+      s.F_known_W += grip.F_on_vehicle_W_N;
+      s.tau_known_B += tau_B;
+      s.F_int_W += grip.F_on_vehicle_W_N;
+      s.tau_int_B += tau_B;
+      s.ring_model->add_contact(s.R0.transpose() * grip.F_on_vehicle_W_N, s.ring_load);
+      VehicleSnapshot& sn = s.snap;
+      if (sn.n_contacts < kMaxContactsPerVehicle) {
+        VehicleContact& c = sn.contacts[sn.n_contacts++];
+        c.partner = ContactPartner{ContactPartnerKind::Avatar, VehicleId{}, a.snap.id};
+        c.on_ring = true;
+        c.grip = true;
+        c.child = -1;
+        c.point_W_m = grip.point_W_m;
+        c.point_B_m = s.R0.transpose() * r_W;
+        c.force_W_N = grip.F_on_vehicle_W_N;
+      } else {
+        ++sn.contacts_not_listed;
+      }
+      if (s.n_partners < kMaxContactPartners) {
+        s.partners[s.n_partners++] = ContactPartner{ContactPartnerKind::Avatar, VehicleId{}, a.snap.id};
+      }
+    }
+  }
+
+  // vehicles: motors, rotor forces, disturbances, drag
+  const double ground_z = def_.ground ? 0.0 : std::numeric_limits<double>::quiet_NaN();
+  for (auto& sp : vehicles_) {
+    VehicleSlot& s = *sp;
+    if (!s.alive) continue;
+    // motors: (command) => ω through the first-order lag
+    if (s.stack) {
+      s.plant->step_motors(s.snap.command.rotor_speed_radps, s.snap.command.motors_enabled);
+    } else {
+      s.plant->step_motors(s.manual_cmd, s.manual_enabled);
+    }
+    Vec3 wind = Vec3::Zero();
+    if (s.wind) wind = s.wind->step(dt);
+    s.snap.wind_W_mps = wind;
+    s.rotor = s.plant->rotor_wrench(s.p0, s.R0, s.v0, s.w0_W, wind, ground_z);
+    Vec3 F_W = s.R0.col(2) * s.rotor.thrust_N + s.rotor.extra_force_W_N;
+    Vec3 tau_B = s.rotor.torque_B_Nm + s.rotor.extra_torque_B_Nm;
+    s.F_known_W += s.rotor.extra_force_W_N;
+    s.tau_known_B += s.rotor.extra_torque_B_Nm;
+    // disturbances: force at a point (+ free torque)
+    for (const Disturbance& d : s.disturbances) {
+      const DisturbanceWrench w = disturbance_wrench(d, t, s.R0);
+      if (!w.active) continue;
+      F_W += w.F_W_N;
+      tau_B += w.torque_about_com_B_Nm;
+      s.F_known_W += w.F_W_N;
+      s.tau_known_B += w.torque_about_com_B_Nm;
+    }
+    if (s.def.airframe_drag) {
+      const DragWrench dw = aerodynamic_drag(s.def.drag, wind, s.v0, s.R0, s.R0.transpose() * s.w0_W);
+      F_W += dw.F_W_N;
+      tau_B += dw.tau_B_Nm;
+      s.F_known_W += dw.F_W_N;
+      s.tau_known_B += dw.tau_B_Nm;
+    }
+    btRigidBody* body = s.plant->body();
+    body->applyCentralForce(to_bt(F_W));
+    body->applyTorque(to_bt(s.R0 * tau_B));
+  }
+}
+
+void World::post_update() {
+  // (Bullet state after the step, manifolds) => contacts, ring, truth, sensors, stacks
+  const double t = time_s();
+  const double dt = def_.physics_dt_s;
+
+  for (auto& ap : avatars_) {
+    if (!ap->alive) continue;
+    ap->contact_on_hand_W.setZero();
+    ap->touching_target = false;
+    ap->touching_any = false;
+  }
+
+  // 1. contacts: force on body A = (n λ_n + t1 λ_1 + t2 λ_2) / dt at the manifold point
+  btCollisionDispatcher& disp = impl_->dispatcher;
+  const int n_manifolds = disp.getNumManifolds();
+  for (int mi = 0; mi < n_manifolds; ++mi) {
+    const btPersistentManifold* man = disp.getManifoldByIndexInternal(mi);
+    const int n_pts = man->getNumContacts();
+    if (n_pts == 0) continue;
+    const btCollisionObject* obj[2] = {man->getBody0(), man->getBody1()};
+    int kind[2], index[2];
+    ContactPartner who[2];
+    for (int k = 0; k < 2; ++k) {
+      kind[k] = obj[k]->getUserIndex();
+      index[k] = obj[k]->getUserIndex2();
+      who[k] = ContactPartner{};
+      if (kind[k] == kEntityVehicle) {
+        who[k].kind = ContactPartnerKind::Vehicle;
+        who[k].vehicle = VehicleId{index[k], vehicles_[index[k]]->generation};
+      } else if (kind[k] == kEntityHand) {
+        who[k].kind = ContactPartnerKind::Avatar;
+        who[k].avatar = AvatarId{index[k], avatars_[index[k]]->generation};
+      } else {
+        who[k].kind = ContactPartnerKind::Ground;
+      }
+    }
+    for (int j = 0; j < n_pts; ++j) {
+      const btManifoldPoint& pt = man->getContactPoint(j);
+      const double ln = pt.getAppliedImpulse();
+      const double l1 = pt.m_appliedImpulseLateral1;
+      const double l2 = pt.m_appliedImpulseLateral2;
+      if (ln == 0.0 && l1 == 0.0 && l2 == 0.0) continue;  // no force this step
+      const Vec3 F_A = (to_eigen(pt.m_normalWorldOnB) * ln + to_eigen(pt.m_lateralFrictionDir1) * l1 +
+                        to_eigen(pt.m_lateralFrictionDir2) * l2) / dt;
+      for (int k = 0; k < 2; ++k) {
+        const Vec3 F = k == 0 ? F_A : Vec3(-F_A);
+        const Vec3 point = to_eigen(k == 0 ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB());
+        const int child = k == 0 ? pt.m_index0 : pt.m_index1;
+        const ContactPartner& other = who[1 - k];
+        if (kind[k] == kEntityVehicle) {
+          VehicleSlot& s = *vehicles_[index[k]];
+          const Vec3 r_W = point - s.p0;
+          const Vec3 tau_W = r_W.cross(F);
+          s.F_contact_W += F;
+          s.tau_contact_W += tau_W;
+          const bool on_ring = s.plant->is_ring_child(child);
+          if (on_ring) s.ring_model->add_contact(s.R0.transpose() * F, s.ring_load);
+          if (other.kind == ContactPartnerKind::Avatar) {
+            s.F_int_W += F;
+            s.tau_int_B += s.R0.transpose() * tau_W;
+          }
+          VehicleSnapshot& sn = s.snap;
+          if (sn.n_contacts < kMaxContactsPerVehicle) {
+            VehicleContact& c = sn.contacts[sn.n_contacts++];
+            c.partner = other;
+            c.on_ring = on_ring;
+            c.grip = false;
+            c.child = child;
+            c.point_W_m = point;
+            c.point_B_m = s.R0.transpose() * r_W;
+            c.force_W_N = F;
+          } else {
+            ++sn.contacts_not_listed;
+          }
+          bool known = false;
+          for (int p = 0; p < s.n_partners; ++p) known = known || s.partners[p] == other;
+          if (!known && s.n_partners < kMaxContactPartners) s.partners[s.n_partners++] = other;
+        } else if (kind[k] == kEntityHand) {
+          AvatarSlot& a = *avatars_[index[k]];
+          a.contact_on_hand_W += F;
+          a.touching_any = true;
+          if (other.kind == ContactPartnerKind::Vehicle && other.vehicle == a.target) a.touching_target = true;
+        }
+      }
+    }
+  }
+
+  // 2. vehicles: truth, ring, sensors, stack
+  const Vec3 g_W = def_.gravity_W_mps2;
+  for (size_t vi = 0; vi < vehicles_.size(); ++vi) {
+    VehicleSlot& s = *vehicles_[vi];
+    if (!s.alive) continue;
+    VehicleSnapshot& sn = s.snap;
+    const VehiclePlant& plant = *s.plant;
+    const VehicleParams& P = s.plant_params;
+    const VehicleParams& N = s.def.nominal;
+
+    // true state after the step
+    sn.t_s = t;
+    sn.p_W_m = plant.p_W_m();
+    sn.R_WB = plant.R_WB();
+    sn.v_W_mps = plant.v_W_mps();
+    sn.omega_B_radps = sn.R_WB.transpose() * plant.omega_W_radps();
+    sn.rotor_speed_radps = plant.rotor_speed_radps();
+    sn.thrust_applied_N = s.rotor.thrust_N;
+    sn.torque_applied_B_Nm = s.rotor.torque_B_Nm;
+
+    // ground truth from the forces of the step (pre-step pose, see world.hpp)
+    const Vec3 F_phys_W = s.F_known_W + s.F_contact_W;
+    const Vec3 tau_phys_B = s.tau_known_B + s.R0.transpose() * s.tau_contact_W;
+    const Vec3 thrust_W = s.R0.col(2) * s.rotor.thrust_N;
+    const Vec3 a_W = g_W + (thrust_W + F_phys_W) / P.mass_kg;
+    const Vec3 w0_B = s.R0.transpose() * s.w0_W;
+    const Mat3 I_t = inertia_of(P);
+    const Mat3 I_n = inertia_of(N);
+    const Vec3 wdot_B = I_t.inverse() * (s.rotor.torque_B_Nm + tau_phys_B - w0_B.cross(I_t * w0_B));
+    sn.a_W_mps2 = a_W;
+    sn.omega_dot_B_radps2 = wdot_B;
+    const Vec3 F_ext_W = N.mass_kg * a_W + N.mass_kg * N.gravity_mps2 * Vec3::UnitZ() - thrust_W;
+    const Vec3 tau_ext_B = I_n * wdot_B + w0_B.cross(I_n * w0_B) - s.rotor.torque_B_Nm;
+    sn.ext_true = make_truth(s.R0, F_ext_W, tau_ext_B);
+    sn.int_true = make_truth(s.R0, s.F_int_W, s.tau_int_B);
+    sn.dis_true = make_truth(s.R0, F_ext_W - s.F_int_W, tau_ext_B - s.tau_int_B);
+    sn.phys_true = make_truth(s.R0, F_phys_W, tau_phys_B);
+
+    // ring: true pressing forces → readings
+    for (int i = 0; i < kMaxSensors; ++i) sn.ring_force_N[i] = i < sn.n_sensors ? s.ring_load.f_N[i] : 0.0;
+    sn.ring_unsupported_B_N = s.ring_load.unsupported_B_N;
+    s.ring_sensor->update(t, sn.ring_force_N);
+    const auto& readings = s.ring_sensor->readings();
+    for (int i = 0; i < sn.n_sensors; ++i) {
+      if (readings[i].active != sn.ring_reading[i].active || readings[i].level != sn.ring_reading[i].level) {
+        WorldEvent e;
+        e.kind = WorldEventKind::ButtonChanged;
+        e.t_s = t;
+        e.step = steps_;
+        e.vehicle = sn.id;
+        e.sensor = i + 1;
+        e.active = readings[i].active;
+        e.level = readings[i].level;
+        push_event(e);
+      }
+      sn.ring_reading[i] = readings[i];
+    }
+
+    // contact began/ended
+    for (int p = 0; p < s.n_partners; ++p) {
+      bool before = false;
+      for (int q = 0; q < s.n_partners_prev; ++q) before = before || s.partners_prev[q] == s.partners[p];
+      if (!before) {
+        WorldEvent e;
+        e.kind = WorldEventKind::ContactBegan;
+        e.t_s = t;
+        e.step = steps_;
+        e.vehicle = sn.id;
+        e.partner = s.partners[p];
+        push_event(e);
+      }
+    }
+    for (int q = 0; q < s.n_partners_prev; ++q) {
+      bool now = false;
+      for (int p = 0; p < s.n_partners; ++p) now = now || s.partners_prev[q] == s.partners[p];
+      if (!now) {
+        WorldEvent e;
+        e.kind = WorldEventKind::ContactEnded;
+        e.t_s = t;
+        e.step = steps_;
+        e.vehicle = sn.id;
+        e.partner = s.partners_prev[q];
+        push_event(e);
+      }
+    }
+    s.partners_prev = s.partners;
+    s.n_partners_prev = s.n_partners;
+
+    // sensors: (truth) => samples => state estimate
+    if (s.imu) {
+      ImuSample imu;
+      // the IMU model adds g_imu e3; give it a_W − g_W − g_imu e3 so that it measures the
+      // specific force R_WBᵀ (a_W − g_W) for any world gravity
+      const Vec3 a_for_imu = a_W - g_W - s.imu->params().gravity_mps2 * Vec3::UnitZ();
+      if (s.imu->step(t, sn.omega_B_radps, a_for_imu, sn.R_WB, imu)) s.estimator->on_imu(imu);
+    }
+    if (s.mocap) {
+      s.mocap->step(t, sn.p_W_m, sn.R_WB);
+      for (const PoseSample& ps : s.mocap->delivered()) s.estimator->on_pose(ps);
+    }
+    if (!s.mocap) {
+      StateEstimate truth;
+      truth.t_s = t;
+      truth.p_W_m = sn.p_W_m;
+      truth.v_W_mps = sn.v_W_mps;
+      truth.R_WB = sn.R_WB;
+      truth.omega_B_radps = sn.omega_B_radps;
+      truth.accel_W_mps2 = a_W;
+      truth.pose_valid = true;
+      s.estimator->on_truth(truth);
+    }
+
+    // control tick: (measurement) => stack => command for the motors
+    sn.control_tick = ((steps_ - s.first_step) % s.steps_per_tick) == 0;
+    if (sn.control_tick) {
+      Measurement& m = sn.measurement;
+      write_state(s.estimator->estimate(t), m);
+      m.n_sensors = sn.n_sensors;
+      for (int i = 0; i < kMaxSensors; ++i) m.ring[i] = i < sn.n_sensors ? sn.ring_reading[i] : SensorReading{};
+      m.applied.valid = true;
+      m.applied.thrust_N = s.rotor.thrust_N;
+      m.applied.torque_B_Nm = s.rotor.torque_B_Nm;
+      if (s.stack) {
+        sn.command = s.stack->step(m, s.control_dt_s);
+        sn.telemetry = s.stack->telemetry();
+      } else {
+        sn.command = Command{};
+        sn.command.rotor_speed_radps = s.manual_cmd;
+        sn.command.motors_enabled = s.manual_enabled;
+      }
+    }
+    sn.armed = s.armed;
+  }
+
+  // 3. avatars: contacts, snapshots, events
+  for (size_t ai = 0; ai < avatars_.size(); ++ai) {
+    AvatarSlot& a = *avatars_[ai];
+    if (!a.alive) continue;
+    Avatar& av = *a.avatar;
+    av.post_step(t, a.contact_on_hand_W, a.touching_target, a.touching_any);
+    for (int k = 0; k < av.n_events(); ++k) {
+      const AvatarEvent& ae = av.event(k);
+      WorldEvent e;
+      e.kind = ae.kind == AvatarEventKind::ActionStarted    ? WorldEventKind::ActionStarted
+               : ae.kind == AvatarEventKind::ActionFinished ? WorldEventKind::ActionFinished
+                                                            : WorldEventKind::ActionInterrupted;
+      e.t_s = t;
+      e.step = steps_;
+      e.avatar = a.snap.id;
+      e.vehicle = a.target;
+      e.action = ae.action;
+      push_event(e);
+    }
+    av.clear_events();
+    AvatarSnapshot& sn = a.snap;
+    sn.t_s = t;
+    sn.hand_p_W_m = av.hand_p_W_m();
+    sn.hand_v_W_mps = av.hand_v_W_mps();
+    sn.target_W_m = av.target_W_m();
+    sn.arm_force_W_N = av.arm_force_W_N();
+    sn.arm_force_capped = av.arm_force_capped();
+    sn.phase = av.phase();
+    sn.has_action = av.has_action();
+    sn.action = av.action();
+    sn.queued_actions = static_cast<int>(a.script.size());
+    sn.in_contact = av.in_contact();
+    sn.contact_force_W_N = -a.contact_on_hand_W;  // the hand's force on what it touches
+    sn.gripping = av.gripping();
+    sn.grip_force_W_N = av.grip_force_on_vehicle_W_N();
+    sn.body_yaw_rad = av.body_yaw_rad();
+  }
+}
+
+// ---- reading ----------------------------------------------------------------------------
+
+bool World::has_vehicle(VehicleId id) const { return slot(id) != nullptr; }
+
+const VehicleSnapshot& World::vehicle(VehicleId id) const {
+  const VehicleSlot* s = slot(id);
+  if (!s) throw std::invalid_argument("World::vehicle: unknown or removed vehicle id " + std::to_string(id.index));
+  return s->snap;
+}
+
+const VehicleSnapshot* World::find_vehicle(VehicleId id) const {
+  const VehicleSlot* s = slot(id);
+  return s ? &s->snap : nullptr;
+}
+
+const VehicleDef& World::vehicle_def(VehicleId id) const {
+  const VehicleSlot* s = slot(id);
+  if (!s) throw std::invalid_argument("World::vehicle_def: unknown or removed vehicle id " + std::to_string(id.index));
+  return s->def;
+}
+
+std::optional<VehicleId> World::vehicle_by_name(std::string_view name) const {
+  for (size_t i = 0; i < vehicles_.size(); ++i) {
+    const VehicleSlot& s = *vehicles_[i];
+    if (s.alive && s.def.name == name) return s.id(static_cast<int>(i));
+  }
+  return std::nullopt;
+}
+
+std::vector<VehicleId> World::vehicle_ids() const {
+  std::vector<VehicleId> ids;
+  for (size_t i = 0; i < vehicles_.size(); ++i) {
+    if (vehicles_[i]->alive) ids.push_back(vehicles_[i]->id(static_cast<int>(i)));
+  }
+  return ids;
+}
+
+bool World::has_avatar(AvatarId id) const { return slot(id) != nullptr; }
+
+const AvatarSnapshot& World::avatar(AvatarId id) const {
+  const AvatarSlot* a = slot(id);
+  if (!a) throw std::invalid_argument("World::avatar: unknown or removed avatar id " + std::to_string(id.index));
+  return a->snap;
+}
+
+const AvatarSnapshot* World::find_avatar(AvatarId id) const {
+  const AvatarSlot* a = slot(id);
+  return a ? &a->snap : nullptr;
+}
+
+std::optional<AvatarId> World::avatar_by_name(std::string_view name) const {
+  for (size_t i = 0; i < avatars_.size(); ++i) {
+    const AvatarSlot& a = *avatars_[i];
+    if (a.alive && a.def.name == name) return a.snap.id;
+  }
+  return std::nullopt;
+}
+
+std::vector<AvatarId> World::avatar_ids() const {
+  std::vector<AvatarId> ids;
+  for (size_t i = 0; i < avatars_.size(); ++i) {
+    if (avatars_[i]->alive) ids.push_back(avatars_[i]->snap.id);
+  }
+  return ids;
+}
+
+void World::drain_events(std::vector<WorldEvent>& out) {
+  out.insert(out.end(), events_.begin(), events_.end());
+  events_.clear();
+}
+
+uint64_t World::state_hash() const {
+  Hasher h;
+  h.add(steps_);
+  for (size_t i = 0; i < vehicles_.size(); ++i) {
+    const VehicleSlot& s = *vehicles_[i];
+    if (!s.alive) continue;
+    const VehicleSnapshot& v = s.snap;
+    h.add(static_cast<int64_t>(i));
+    h.add(v.p_W_m);
+    h.add(v.v_W_mps);
+    h.add(v.R_WB);
+    h.add(v.omega_B_radps);
+    h.add(v.a_W_mps2);
+    h.add(v.omega_dot_B_radps2);
+    h.add(v.rotor_speed_radps);
+    h.add(v.thrust_applied_N);
+    h.add(v.torque_applied_B_Nm);
+    h.add(v.ring_force_N);
+    for (const SensorReading& r : v.ring_reading) {
+      h.add(r.active);
+      h.add(static_cast<int>(r.level));
+    }
+    h.add(v.ext_true.as_vec6());
+    h.add(v.int_true.as_vec6());
+    h.add(v.wind_W_mps);
+    // measurement
+    const Measurement& m = v.measurement;
+    h.add(m.t_s);
+    h.add(m.p_W_m);
+    h.add(m.v_W_mps);
+    h.add(m.R_WB);
+    h.add(m.omega_B_radps);
+    h.add(m.pose_valid);
+    for (const SensorReading& r : m.ring) {
+      h.add(r.active);
+      h.add(static_cast<int>(r.level));
+    }
+    // command
+    const Command& c = v.command;
+    h.add(c.rotor_speed_radps);
+    h.add(c.thrust_N);
+    h.add(c.torque_B_Nm);
+    h.add(c.R_WB_desired);
+    h.add(c.omega_B_desired_radps);
+    h.add(c.motors_enabled);
+    // telemetry (everything except the wall-clock split_solve_time_us)
+    const StackTelemetry& tl = v.telemetry;
+    h.add(tl.t_s);
+    h.add(tl.flags);
+    h.add(tl.residual);
+    h.add(static_cast<int>(tl.split.status));
+    h.add(tl.split.F_dis_B);
+    h.add(tl.split.tau_dis_B);
+    h.add(tl.split.n_active);
+    // only the active entries: SplitResult leaves the rest default-constructed (Eigen
+    // vectors are not zero-initialised)
+    for (int k = 0; k < std::clamp(tl.split.n_active, 0, kMaxSensors); ++k) {
+      h.add(tl.split.sensor[k]);
+      h.add(tl.split.F_int_B[k]);
+      h.add(tl.split.tau_int_z_B[k]);
+    }
+    h.add(tl.split.F_int_H);
+    h.add(tl.split.tau_int_B);
+    h.add(tl.split.objective);
+    h.add(tl.split.iterations);
+    h.add(tl.F_int_W);
+    h.add(tl.F_dis_W);
+    h.add(tl.F_a_W);
+    h.add(tl.p_d_W);
+    h.add(tl.v_d_W);
+    h.add(tl.a_d_W);
+    h.add(tl.p_a_W);
+    h.add(tl.v_a_W);
+    h.add(tl.a_a_W);
+    h.add(tl.e_p_W);
+    h.add(tl.e_v_W);
+    h.add(tl.e_R);
+    h.add(tl.e_omega);
+    h.add(tl.f_d_W);
+    h.add(tl.R_WB_desired);
+    h.add(tl.thrust_cmd_N);
+    h.add(tl.torque_cmd_B_Nm);
+    h.add(tl.rotor_speed_radps);
+    h.add(tl.thrust_mixed_N);
+    h.add(tl.torque_mixed_B_Nm);
+  }
+  for (size_t i = 0; i < avatars_.size(); ++i) {
+    const AvatarSlot& a = *avatars_[i];
+    if (!a.alive) continue;
+    const AvatarSnapshot& s = a.snap;
+    h.add(static_cast<int64_t>(i));
+    h.add(s.hand_p_W_m);
+    h.add(s.hand_v_W_mps);
+    h.add(s.target_W_m);
+    h.add(s.arm_force_W_N);
+    h.add(s.contact_force_W_N);
+    h.add(s.grip_force_W_N);
+    h.add(static_cast<int>(s.phase));
+  }
+  return h.h;
+}
+
+}  // namespace phui

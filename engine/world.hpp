@@ -1,0 +1,280 @@
+#pragma once
+// World: the Bullet world of ring-equipped quadrotors, human avatars and disturbances,
+// with ground truth for scoring every estimate. The API used by scenarios, the runner,
+// the server and the stress runner.
+//
+// One step() is one physics step of WorldDef::physics_dt_s, in gz-sim phases:
+//   1. PreUpdate   (writes): apply queued commands; start due avatar actions; avatar arm
+//                  and grip forces; motor lag from the current commands; rotor forces;
+//                  disturbances, wind drag, rotor drag, ground effect
+//   2. Update      btDiscreteDynamicsWorld::stepSimulation(dt, 0): exactly one step of dt
+//                  (maxSubSteps = 0), forces applied just before, cleared by Bullet after
+//   3. PostUpdate  (read-only on Bullet): contact manifolds → contact forces
+//                  (appliedImpulse / dt) → ring model → button readings; ground truth;
+//                  sensors → state estimate; on a control tick the vehicle's Stack runs
+//                  and its Command drives the motors from the next step on; events
+//
+// Ground truth, in the residual's convention (F in H, τ in B about the CoM), evaluated
+// for the step just taken from the forces that acted in it (pre-step pose):
+//   the plant obeys  m_t a = m_t g_W + ρ R e3 + F_phys,
+//                    I_t ω̇ = −ω × I_t ω + τ_rot + τ_phys
+//   (F_phys, τ_phys: contacts, grip, disturbances, airframe and rotor drag, ground-effect
+//   surplus; ρ, τ_rot: the rotor wrench really applied, after motor lag). The stack models
+//   the vehicle with m_n, I_n, g_n, so the wrench a perfect observer would estimate is
+//     Λ_ext_true: F_W = m_n a + m_n g_n e3 − ρ R e3,   τ_B = I_n ω̇ + ω × I_n ω − τ_rot,
+//   computed exactly from the forces (no finite differences): with no mismatch it is
+//   (F_phys, τ_phys); a mass/inertia mismatch adds its share.
+//     Λ_int_true: the wrench of the avatars' contacts and grips (force in H, torque about
+//   the CoM in B), with the list of contact points;  Λ_dis_true = Λ_ext_true − Λ_int_true.
+//
+// Lifetime and threads: not thread-safe; one thread owns a World (the server steps it on
+// its physics thread and forwards its clients' commands there). Ids are small values;
+// a removed object's id is stale and rejected. References returned by vehicle()/avatar()
+// stay valid until that object is removed and are updated in place by step().
+// Determinism: the same defs, calls and seed give bit-identical results (fixed iteration
+// order by slot, Bullet's sequential-impulse solver without randomised order, sorted
+// overlapping pairs, seeded sub-streams per vehicle name). state_hash() covers every
+// deterministic output (not StackTelemetry::split_solve_time_us, which is wall-clock).
+// Allocation: step() allocates nothing in steady state (fixed capacities, reserved
+// vectors); add_*/remove_*/act/set_* may allocate.
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "engine/avatar.hpp"
+#include "engine/world_def.hpp"
+#include "vehicles/command.hpp"
+#include "vehicles/linalg.hpp"
+#include "vehicles/measurement.hpp"
+#include "vehicles/result.hpp"
+#include "vehicles/stack_telemetry.hpp"
+
+namespace phui {
+
+inline constexpr int kMaxContactsPerVehicle = 32;  // listed contact points (sums never truncate)
+inline constexpr int kMaxContactPartners = 16;     // tracked for began/ended events
+
+// What a vehicle touches.
+enum class ContactPartnerKind : uint8_t { Ground, Vehicle, Avatar };
+const char* to_string(ContactPartnerKind k);
+
+struct ContactPartner {
+  ContactPartnerKind kind = ContactPartnerKind::Ground;
+  VehicleId vehicle;  // kind == Vehicle
+  AvatarId avatar;    // kind == Avatar
+  friend bool operator==(const ContactPartner&, const ContactPartner&) = default;
+};
+
+// One contact point on a vehicle during the last step.
+struct VehicleContact {
+  ContactPartner partner;
+  bool on_ring = false;            // on the ring (presses buttons) or elsewhere (body, arms)
+  bool grip = false;               // an avatar's grip (Pull), not a Bullet contact
+  int child = -1;                  // compound child: 0 body, 1..4 arms, 5.. ring segments
+  Vec3 point_W_m = Vec3::Zero();
+  Vec3 point_B_m = Vec3::Zero();   // from the CoM
+  Vec3 force_W_N = Vec3::Zero();   // acting ON this vehicle (normal + friction)
+};
+
+// A wrench in the residual's convention.
+struct TruthWrench {
+  Vec3 F_H_N = Vec3::Zero();       // force in H
+  Vec3 tau_B_Nm = Vec3::Zero();    // torque about the CoM in B
+  Vec3 F_W_N = Vec3::Zero();       // the same force in W
+  Vec6 as_vec6() const {           // (F_H, τ_B), comparable to StackTelemetry::residual
+    Vec6 r;
+    r << F_H_N, tau_B_Nm;
+    return r;
+  }
+};
+
+struct VehicleSnapshot {
+  VehicleId id;
+  std::string name;
+  double t_s = 0.0;                          // time after the last step
+  bool armed = false;
+  VehicleControl control = VehicleControl::Stack;
+
+  // true state after the last step (CoM in W, R_WB = R_B^W, ω in B)
+  Vec3 p_W_m = Vec3::Zero();
+  Vec3 v_W_mps = Vec3::Zero();
+  Mat3 R_WB = Mat3::Identity();
+  Vec3 omega_B_radps = Vec3::Zero();
+  Vec3 a_W_mps2 = Vec3::Zero();              // acceleration during the last step (from forces)
+  Vec3 omega_dot_B_radps2 = Vec3::Zero();
+
+  // stack side (updated on control ticks)
+  bool control_tick = false;                 // the stack ran at the end of the last step
+  Measurement measurement;                   // what the stack saw at its last tick
+  StackTelemetry telemetry;                  // every stage of its last tick
+  Command command;                           // the command driving the motors now
+
+  // rotors (actual, after lag) and the wrench they applied in the last step
+  std::array<double, kNumRotors> rotor_speed_radps{};
+  double thrust_applied_N = 0.0;
+  Vec3 torque_applied_B_Nm = Vec3::Zero();
+
+  // ring: true pressing force of each button (ring model) and the sensor's reading
+  int n_sensors = 0;
+  std::array<double, kMaxSensors> ring_force_N{};
+  std::array<SensorReading, kMaxSensors> ring_reading{};
+  Vec3 ring_unsupported_B_N = Vec3::Zero();  // in-plane load no button could balance
+
+  // ground truth (see the header comment)
+  TruthWrench ext_true;                      // Λ_ext_true (nominal-model sense)
+  TruthWrench int_true;                      // Λ_int_true (avatars' contacts and grips)
+  TruthWrench dis_true;                      // Λ_dis_true = Λ_ext_true − Λ_int_true
+  TruthWrench phys_true;                     // F_phys, τ_phys (all non-rotor forces, no
+                                             // mismatch share)
+  int n_contacts = 0;
+  std::array<VehicleContact, kMaxContactsPerVehicle> contacts{};
+  int contacts_not_listed = 0;               // beyond kMaxContactsPerVehicle (still summed)
+  Vec3 wind_W_mps = Vec3::Zero();
+};
+
+struct AvatarSnapshot {
+  AvatarId id;
+  std::string name;
+  double t_s = 0.0;
+  Vec3 hand_p_W_m = Vec3::Zero();
+  Vec3 hand_v_W_mps = Vec3::Zero();
+  double hand_radius_m = 0.0;
+  Vec3 target_W_m = Vec3::Zero();            // where the arm pulls the hand
+  Vec3 arm_force_W_N = Vec3::Zero();         // the arm's force on the hand (capped)
+  bool arm_force_capped = false;
+  AvatarPhase phase = AvatarPhase::Idle;
+  bool has_action = false;
+  AvatarAction action;                       // current (or last) action
+  int queued_actions = 0;                    // waiting for their start time
+  bool in_contact = false;
+  Vec3 contact_force_W_N = Vec3::Zero();     // force the hand exerts on what it touches
+  bool gripping = false;
+  Vec3 grip_force_W_N = Vec3::Zero();        // force of the grip on the vehicle
+  // display body
+  Vec3 body_W_m = Vec3::Zero();
+  double body_yaw_rad = 0.0;
+  double body_height_m = 0.0;
+  double body_radius_m = 0.0;
+};
+
+enum class WorldEventKind : uint8_t {
+  ButtonChanged,      // vehicle, sensor (1-based), active, level
+  ContactBegan,       // vehicle, partner
+  ContactEnded,       // vehicle, partner
+  ActionStarted,      // avatar, action
+  ActionFinished,     // avatar, action (its last phase completed)
+  ActionInterrupted   // avatar, action (replaced by a newer one)
+};
+const char* to_string(WorldEventKind k);
+
+struct WorldEvent {
+  WorldEventKind kind = WorldEventKind::ButtonChanged;
+  double t_s = 0.0;
+  int64_t step = 0;
+  VehicleId vehicle;
+  AvatarId avatar;
+  int sensor = 0;                   // 1-based
+  bool active = false;
+  uint8_t level = 0;
+  ContactPartner partner;
+  AvatarActionKind action = AvatarActionKind::PushSensor;
+};
+
+// "" when valid, else what is wrong ("world.physics_dt_s: must be in (0, 0.05] (got 0)").
+std::string validate_world_def(const WorldDef& def);
+
+class World {
+ public:
+  // Throws std::invalid_argument with validate_world_def()'s message on a bad def.
+  explicit World(const WorldDef& def = {});
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  // ---- objects (immediate; call between steps) ----
+  // Validates the def (params, control rate an integer number of physics steps, unique
+  // name, sensors, disturbances, trajectory) and adds the vehicle at the current time.
+  Result<VehicleId> add_vehicle(const VehicleDef& def);
+  bool remove_vehicle(VehicleId id);  // false: unknown/stale id
+  Result<AvatarId> add_avatar(const AvatarDef& def);
+  bool remove_avatar(AvatarId id);
+
+  // ---- commands (validated now, applied at the next step boundary, in call order) ----
+  // Each returns "" or an error naming what is wrong.
+  std::string act(AvatarId avatar, const AvatarAction& action);
+  std::string clear_actions(AvatarId avatar);  // drops queued (not yet started) actions
+  std::string set_trajectory(VehicleId id, const TrajectorySpec& spec);
+  std::string set_params(VehicleId id, const VehicleParams& nominal);  // the stack's params
+  std::string set_armed(VehicleId id, bool armed);
+  std::string add_disturbance(VehicleId id, const Disturbance& d);
+  std::string clear_disturbances(VehicleId id);
+  // VehicleControl::Manual vehicles only: rotor speed commands (through the motor lag)
+  std::string set_manual_rotor_speeds(VehicleId id, const std::array<double, kNumRotors>& omega_radps,
+                                      bool motors_enabled = true);
+
+  // ---- stepping ----
+  void step();                        // one physics step
+  void step_for(double seconds);      // round(seconds / dt) steps (none if <= 0 or not finite)
+  double time_s() const;              // step_count() · dt, no accumulated rounding
+  int64_t step_count() const { return steps_; }
+  double dt_s() const { return def_.physics_dt_s; }
+  const WorldDef& def() const { return def_; }
+
+  // ---- reading ----
+  bool has_vehicle(VehicleId id) const;
+  const VehicleSnapshot& vehicle(VehicleId id) const;    // throws std::invalid_argument
+  const VehicleSnapshot* find_vehicle(VehicleId id) const;  // nullptr if unknown
+  std::optional<VehicleId> vehicle_by_name(std::string_view name) const;
+  std::vector<VehicleId> vehicle_ids() const;            // in slot order
+  int vehicle_count() const { return n_vehicles_; }
+  // the vehicle's definition as added (params as set by set_params since)
+  const VehicleDef& vehicle_def(VehicleId id) const;     // throws std::invalid_argument
+
+  bool has_avatar(AvatarId id) const;
+  const AvatarSnapshot& avatar(AvatarId id) const;       // throws std::invalid_argument
+  const AvatarSnapshot* find_avatar(AvatarId id) const;
+  std::optional<AvatarId> avatar_by_name(std::string_view name) const;
+  std::vector<AvatarId> avatar_ids() const;
+  int avatar_count() const { return n_avatars_; }
+
+  // ---- events (accumulate until drained) ----
+  const std::vector<WorldEvent>& events() const { return events_; }
+  void drain_events(std::vector<WorldEvent>& out);  // appends, then clears (keeps capacity)
+  void clear_events() { events_.clear(); }
+  uint64_t events_dropped() const { return events_dropped_; }
+
+  // FNV-1a over every deterministic output of all vehicles and avatars, in slot order.
+  uint64_t state_hash() const;
+
+ private:
+  struct Impl;
+  struct VehicleSlot;
+  struct AvatarSlot;
+  struct QueuedCommand;
+
+  VehicleSlot* slot(VehicleId id);
+  const VehicleSlot* slot(VehicleId id) const;
+  AvatarSlot* slot(AvatarId id);
+  const AvatarSlot* slot(AvatarId id) const;
+  void push_event(const WorldEvent& e);
+  void apply_queued_commands();
+  void pre_update();
+  void post_update();
+
+  WorldDef def_;
+  std::unique_ptr<Impl> impl_;  // Bullet objects
+  std::vector<std::unique_ptr<VehicleSlot>> vehicles_;
+  std::vector<std::unique_ptr<AvatarSlot>> avatars_;
+  std::vector<QueuedCommand> queue_;
+  std::vector<WorldEvent> events_;
+  uint64_t events_dropped_ = 0;
+  int64_t steps_ = 0;
+  int n_vehicles_ = 0;
+  int n_avatars_ = 0;
+};
+
+}  // namespace phui
