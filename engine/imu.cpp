@@ -1,0 +1,92 @@
+#include "engine/imu.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace phui {
+
+namespace {
+
+constexpr double kTimeEps_s = 1e-9;  // see motion_capture.cpp
+
+bool finite_nonnegative(double x) { return std::isfinite(x) && x >= 0.0; }
+std::string got(double x) { return " (got " + std::to_string(x) + ")"; }
+
+Vec3 normal3(Rng& rng) {
+  Vec3 n;
+  for (int k = 0; k < 3; ++k) n[k] = rng.normal();
+  return n;
+}
+
+}  // namespace
+
+std::string validate_imu_params(const ImuParams& p) {
+  if (!std::isfinite(p.rate_Hz) || p.rate_Hz <= 0.0) return "imu.rate_Hz: must be > 0" + got(p.rate_Hz);
+  if (!std::isfinite(p.start_time_s)) return "imu.start_time_s: must be finite";
+  if (!std::isfinite(p.gravity_mps2) || p.gravity_mps2 <= 0.0) {
+    return "imu.gravity_mps2: must be > 0" + got(p.gravity_mps2);
+  }
+  const struct {
+    const char* name;
+    double value;
+  } sigmas[] = {
+      {"imu.gyro_noise_density_radps_per_sqrtHz", p.gyro_noise_density_radps_per_sqrtHz},
+      {"imu.gyro_bias_random_walk_radps2_per_sqrtHz", p.gyro_bias_random_walk_radps2_per_sqrtHz},
+      {"imu.gyro_initial_bias_sigma_radps", p.gyro_initial_bias_sigma_radps},
+      {"imu.accel_noise_density_mps2_per_sqrtHz", p.accel_noise_density_mps2_per_sqrtHz},
+      {"imu.accel_bias_random_walk_mps3_per_sqrtHz", p.accel_bias_random_walk_mps3_per_sqrtHz},
+      {"imu.accel_initial_bias_sigma_mps2", p.accel_initial_bias_sigma_mps2},
+  };
+  for (const auto& s : sigmas) {
+    if (!finite_nonnegative(s.value)) return std::string(s.name) + ": must be >= 0" + got(s.value);
+  }
+  return "";
+}
+
+Imu::Imu(const ImuParams& params, uint64_t seed) : params_(params), rng_(seed) {
+  if (const std::string err = validate_imu_params(params_); !err.empty()) {
+    throw std::invalid_argument(err);
+  }
+  period_s_ = 1.0 / params_.rate_Hz;
+  // continuous densities → per-sample σ (white: σ/√Δt; random walk: σ·√Δt)
+  sigma_g_d_ = params_.gyro_noise_density_radps_per_sqrtHz / std::sqrt(period_s_);
+  sigma_a_d_ = params_.accel_noise_density_mps2_per_sqrtHz / std::sqrt(period_s_);
+  sigma_bg_d_ = params_.gyro_bias_random_walk_radps2_per_sqrtHz * std::sqrt(period_s_);
+  sigma_ba_d_ = params_.accel_bias_random_walk_mps3_per_sqrtHz * std::sqrt(period_s_);
+  if (params_.noise_enabled) {
+    b_g_ = params_.gyro_initial_bias_sigma_radps * normal3(rng_);
+    b_a_ = params_.accel_initial_bias_sigma_mps2 * normal3(rng_);
+  }
+}
+
+bool Imu::step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, const Mat3& R_WB,
+               ImuSample& out) {
+  if (!std::isfinite(t_s) || t_s < last_t_s_ || !all_finite(omega_B_radps) || !all_finite(a_W_mps2) ||
+      !all_finite(R_WB)) {
+    ++n_rejected_;
+    return false;
+  }
+  last_t_s_ = t_s;
+  const double t_slot = params_.start_time_s + static_cast<double>(next_slot_) * period_s_;
+  if (t_s + kTimeEps_s < t_slot) return false;
+  next_slot_ = static_cast<int64_t>(std::floor((t_s + kTimeEps_s - params_.start_time_s) / period_s_)) + 1;
+
+  // truth: body rates and specific force f_B = R_WBᵀ (a_W + g e3)
+  ImuSample s;
+  s.t_s = t_s;
+  s.gyro_B_radps = omega_B_radps;
+  s.accel_B_mps2 = R_WB.transpose() * (a_W_mps2 + params_.gravity_mps2 * Vec3::UnitZ());
+  if (params_.noise_enabled) {
+    // fixed draw order per sample: gyro white, accel white, gyro bias step, accel bias step
+    s.gyro_B_radps += b_g_ + sigma_g_d_ * normal3(rng_);
+    s.accel_B_mps2 += b_a_ + sigma_a_d_ * normal3(rng_);
+    b_g_ += sigma_bg_d_ * normal3(rng_);
+    b_a_ += sigma_ba_d_ * normal3(rng_);
+  }
+  last_ = s;
+  out = s;
+  ++n_samples_;
+  return true;
+}
+
+}  // namespace phui

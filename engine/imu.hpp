@@ -1,0 +1,88 @@
+#pragma once
+// Imu: a MEMS gyro + accelerometer for one simulated vehicle.
+// (t, true ω_B, true a_W, true R_WB every physics step) => (ImuSamples at rate_Hz with
+// white noise, random-walk bias and a constant turn-on bias)
+//
+// Model, per sample k at t_k (discrete form of the continuous model used by Kalibr /
+// rotors_simulator; Δt = 1/rate_Hz):
+//   gyro_B  = ω_B + b_g + (σ_g / √Δt)·n         b_g(k+1) = b_g(k) + σ_bg·√Δt·n'
+//   accel_B = R_WBᵀ (a_W + g e3) + b_a + (σ_a / √Δt)·n     (specific force; NWU, z up)
+//                                                b_a(k+1) = b_a(k) + σ_ba·√Δt·n'
+//   b_g(0) ~ N(0, σ_bg0² I3), b_a(0) ~ N(0, σ_ba0² I3)
+// with σ_g, σ_a the white-noise densities and σ_bg, σ_ba the bias random walks. Sampling
+// is a zero-order hold of the truth at the first physics step with t >= t_k (no
+// anti-aliasing filter, no latency: the onboard IMU is read synchronously).
+//
+// Default densities: MPU-6000 datasheet × 3 for in-flight vibration (chosen; the paper's
+// MK-Quadro IMU is analog, ±2 g / ±300 °/s, and its noise is not given):
+//   gyro  0.005 °/s/√Hz (datasheet) = 8.7e-5 rad/s/√Hz  → 2.6e-4 rad/s/√Hz
+//   accel 400 µg/√Hz    (datasheet) = 3.9e-3 m/s²/√Hz   → 1.2e-2 m/s²/√Hz
+// Bias random walks and turn-on biases (after the usual start-up calibration) are chosen
+// in the range of rotors_simulator's ADIS16448 model.
+// Deterministic given the seed; allocation-free. Not thread-safe: one per vehicle.
+#include <cstdint>
+#include <string>
+
+#include "engine/rng.hpp"
+#include "vehicles/linalg.hpp"
+#include "vehicles/sensor_samples.hpp"
+
+namespace phui {
+
+struct ImuParams {
+  double rate_Hz = 1000.0;
+  double start_time_s = 0.0;  // time of the first sample slot
+  bool noise_enabled = true;  // false: exact truth (biases and noise all zero)
+  double gravity_mps2 = kGravity_mps2;
+
+  double gyro_noise_density_radps_per_sqrtHz = 2.6e-4;  // σ_g
+  double gyro_bias_random_walk_radps2_per_sqrtHz = 4.0e-5;  // σ_bg
+  double gyro_initial_bias_sigma_radps = 0.0087;  // σ_bg0 (0.5 °/s residual after calibration)
+
+  double accel_noise_density_mps2_per_sqrtHz = 1.2e-2;  // σ_a
+  double accel_bias_random_walk_mps3_per_sqrtHz = 1.0e-3;  // σ_ba
+  double accel_initial_bias_sigma_mps2 = 0.1;  // σ_ba0 (≈ 10 mg)
+};
+
+// "" when valid, else what is wrong, e.g. "imu.rate_Hz: must be > 0 (got 0)".
+std::string validate_imu_params(const ImuParams& p);
+
+class Imu {
+ public:
+  // Throws std::invalid_argument with validate_imu_params()'s message on bad params.
+  // seed: typically derive_seed(world_seed, stream::kImu, vehicle_key).
+  Imu(const ImuParams& params, uint64_t seed);
+
+  // One physics step: returns true and fills `out` when a sample slot is due at t.
+  // Time must not go backwards and the truth must be finite; otherwise returns false
+  // (counted in rejected_inputs()).
+  bool step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, const Mat3& R_WB,
+            ImuSample& out);
+
+  // The last sample produced (valid after the first true step()).
+  const ImuSample& last() const { return last_; }
+
+  // The current true biases (ground truth, for scoring the estimator).
+  const Vec3& gyro_bias_B_radps() const { return b_g_; }
+  const Vec3& accel_bias_B_mps2() const { return b_a_; }
+
+  const ImuParams& params() const { return params_; }
+  int64_t sample_count() const { return n_samples_; }
+  int64_t rejected_inputs() const { return n_rejected_; }
+
+ private:
+  ImuParams params_;
+  double period_s_ = 0.0;
+  double sigma_g_d_ = 0.0, sigma_a_d_ = 0.0;    // discrete white-noise σ per sample
+  double sigma_bg_d_ = 0.0, sigma_ba_d_ = 0.0;  // discrete bias increment σ per sample
+  Rng rng_;
+  Vec3 b_g_ = Vec3::Zero();
+  Vec3 b_a_ = Vec3::Zero();
+  ImuSample last_;
+  int64_t next_slot_ = 0;
+  double last_t_s_ = -1e300;
+  int64_t n_samples_ = 0;
+  int64_t n_rejected_ = 0;
+};
+
+}  // namespace phui
