@@ -1,0 +1,203 @@
+// bench_stack: per-tick costs of the stack (Google Benchmark; reported, not asserted).
+//
+//   BM_SplitFast/N, BM_SplitCgalReduced/N, BM_SplitCgalPaper/N   wrench split (§5.2) with
+//       N = 1…8 active sensors of the paper ring, cycling over a fixed set of realistic
+//       inputs; counters: heap allocations and solver iterations per solve.
+//
+// Every benchmark runs 5 repetitions and reports aggregates; after the run a summary table
+// prints the medians and the ratio cgal/fast measured in this same run. To add a benchmark
+// (e.g. a full Stack::step): write a BM_ function below, register it with
+// `->Apply(phui_bench::standard)` (or your own settings), and it appears in the summary's
+// "other benchmarks" list; count allocations with phui_bench::AllocationCounter.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "engine/rng.hpp"
+#include "vehicles/wrench_splitter.hpp"
+
+// The test suite's counting replacement of the global operator new/delete (a pure counter
+// forwarding to malloc). Replacement allocation functions must be defined in the binary
+// itself, so the one shared implementation is compiled into this translation unit.
+#include "tests/vehicles/alloc_counter.cpp"  // NOLINT(bugprone-suspicious-include)
+
+namespace phui_bench {
+
+using namespace phui;
+
+// Counts heap allocations from construction to per_iteration().
+class AllocationCounter {
+ public:
+  AllocationCounter() : start_(phui::test::allocation_count()) {}
+  double per_iteration(const benchmark::State& state) const {
+    const auto n = static_cast<double>(phui::test::allocation_count() - start_);
+    return state.iterations() > 0 ? n / static_cast<double>(state.iterations()) : n;
+  }
+
+ private:
+  std::uint64_t start_;
+};
+
+// Repetitions and aggregates shared by every benchmark of this binary (medians wanted).
+void standard(benchmark::internal::Benchmark* b) {
+  b->Repetitions(5)->ReportAggregatesOnly(true)->Unit(benchmark::kNanosecond);
+}
+
+// ---- wrench split ----
+
+constexpr int kInputsPerN = 64;
+
+// Realistic split inputs with n active sensors: hover-like attitude (tilt ≤ 15°, any yaw),
+// a 1-3 N horizontal push plus a 0.3 N wind-like disturbance and small torques, a random
+// subset of n sensors of the paper ring (a fixed seed: the same set every run).
+const std::vector<SplitInput>& split_inputs(int n) {
+  static std::map<int, std::vector<SplitInput>> cache;
+  auto& set = cache[n];
+  if (!set.empty()) return set;
+  Rng rng(derive_seed(20170707, static_cast<uint64_t>(n)));
+  for (int k = 0; k < kInputsPerN; ++k) {
+    SplitInput in;
+    const double tilt = 15.0 * kPi / 180.0;
+    in.R_HB = R_HB_of(R_from_rpy(rng.uniform(-tilt, tilt), rng.uniform(-tilt, tilt), rng.uniform(-kPi, kPi)));
+    const double push_dir = rng.uniform(-kPi, kPi), push_N = rng.uniform(1.0, 3.0);
+    const Vec3 push(push_N * std::cos(push_dir), push_N * std::sin(push_dir), 0.0);
+    const Vec3 wind(rng.normal(0.0, 0.3), rng.normal(0.0, 0.3), rng.normal(0.0, 0.1));
+    in.r << push + wind, rng.normal(0.0, 0.05), rng.normal(0.0, 0.05), rng.normal(0.0, 0.02);
+    std::array<int, 8> order{0, 1, 2, 3, 4, 5, 6, 7};
+    std::array<bool, 8> chosen{};
+    for (int i = 0; i < n; ++i) {
+      std::swap(order[i], order[i + rng.next_u64() % (8 - i)]);
+      chosen[order[i]] = true;
+    }
+    for (int s = 0; s < 8; ++s) {
+      if (chosen[s]) in.active[in.n_active++] = s;  // ascending
+    }
+    set.push_back(in);
+  }
+  return set;
+}
+
+void run_split(benchmark::State& state, SplitSolver solver, SplitFormulation formulation) {
+  const int n = static_cast<int>(state.range(0));
+  const RingParams ring = paper_ring();
+  SplitterParams params;
+  params.solver = solver;
+  params.formulation = formulation;
+  const std::vector<SplitInput>& inputs = split_inputs(n);
+  double solver_iterations = 0.0;
+  int failures = 0;
+  size_t k = 0;
+  const AllocationCounter allocations;
+  for (auto _ : state) {
+    const SplitResult res = split_wrench(ring, params, inputs[k]);
+    benchmark::DoNotOptimize(res);
+    solver_iterations += res.iterations;
+    failures += res.status != SplitStatus::Ok;
+    k = k + 1 == inputs.size() ? 0 : k + 1;
+  }
+  state.counters["allocs/solve"] = allocations.per_iteration(state);
+  state.counters["iters/solve"] = solver_iterations / static_cast<double>(state.iterations());
+  if (failures > 0) state.SkipWithError("split status not Ok");
+}
+
+void BM_SplitFast(benchmark::State& state) { run_split(state, SplitSolver::Fast, SplitFormulation::Reduced); }
+void BM_SplitCgalReduced(benchmark::State& state) {
+  run_split(state, SplitSolver::Cgal, SplitFormulation::Reduced);
+}
+void BM_SplitCgalPaper(benchmark::State& state) { run_split(state, SplitSolver::Cgal, SplitFormulation::Paper); }
+
+BENCHMARK(BM_SplitFast)->DenseRange(1, 8)->Apply(standard)->MinTime(0.05);
+BENCHMARK(BM_SplitCgalReduced)->DenseRange(1, 8)->Apply(standard)->MinTime(0.1);
+BENCHMARK(BM_SplitCgalPaper)->DenseRange(1, 8)->Apply(standard)->MinTime(0.2);
+
+// ---- summary ----
+
+// The console output plus a record of every median, for the table printed at the end.
+class SummaryReporter : public benchmark::ConsoleReporter {
+ public:
+  struct Median {
+    double real_ns = 0.0;
+    double allocs = -1.0;
+  };
+
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const Run& run : runs) {
+      if (run.run_type != Run::RT_Aggregate || run.aggregate_name != "median" || run.error_occurred) continue;
+      Median m;
+      m.real_ns = run.GetAdjustedRealTime() * to_ns(run.time_unit);
+      if (auto it = run.counters.find("allocs/solve"); it != run.counters.end()) m.allocs = it->second.value;
+      medians_[run.run_name.function_name][run.run_name.args] = m;
+      order_.push_back({run.run_name.function_name, run.run_name.args});
+    }
+  }
+
+  void print_summary() const {
+    std::printf("\nsplit per solve, paper ring, N active sensors (medians of 5 repetitions)\n");
+    std::printf("%2s  %14s  %18s  %17s  %17s  %11s\n", "N", "fast [ns]", "cgal reduced [ns]",
+                "cgal paper [ns]", "cgal reduced/fast", "fast allocs");
+    for (int n = 1; n <= 8; ++n) {
+      const std::string arg = std::to_string(n);
+      const Median* fast = find("BM_SplitFast", arg);
+      const Median* reduced = find("BM_SplitCgalReduced", arg);
+      const Median* paper = find("BM_SplitCgalPaper", arg);
+      if (!fast && !reduced && !paper) continue;
+      std::printf("%2d  %14s  %18s  %17s  %17s  %11s\n", n, num(fast, "%.0f").c_str(), num(reduced, "%.0f").c_str(),
+                  num(paper, "%.0f").c_str(),
+                  fast && reduced ? fmt("%.0fx", reduced->real_ns / fast->real_ns).c_str() : "-",
+                  fast && fast->allocs >= 0 ? fmt("%.2f", fast->allocs).c_str() : "-");
+    }
+    bool header = false;
+    for (const auto& [family, arg] : order_) {
+      if (family.rfind("BM_Split", 0) == 0) continue;
+      if (!header) std::printf("\nother benchmarks (median)\n"), header = true;
+      const Median* m = find(family, arg);
+      std::printf("  %-40s %12.0f ns%s\n", (family + (arg.empty() ? "" : "/" + arg)).c_str(), m->real_ns,
+                  m->allocs >= 0 ? fmt("   allocs %.2f", m->allocs).c_str() : "");
+    }
+  }
+
+ private:
+  static double to_ns(benchmark::TimeUnit u) {
+    switch (u) {
+      case benchmark::kNanosecond: return 1.0;
+      case benchmark::kMicrosecond: return 1e3;
+      case benchmark::kMillisecond: return 1e6;
+      case benchmark::kSecond: return 1e9;
+    }
+    return 1.0;
+  }
+  static std::string fmt(const char* f, double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, f, v);
+    return buf;
+  }
+  static std::string num(const Median* m, const char* f) { return m ? fmt(f, m->real_ns) : "-"; }
+  const Median* find(const std::string& family, const std::string& arg) const {
+    auto f = medians_.find(family);
+    if (f == medians_.end()) return nullptr;
+    auto a = f->second.find(arg);
+    return a == f->second.end() ? nullptr : &a->second;
+  }
+
+  std::map<std::string, std::map<std::string, Median>> medians_;
+  std::vector<std::pair<std::string, std::string>> order_;
+};
+
+}  // namespace phui_bench
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  phui_bench::SummaryReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  reporter.print_summary();
+  benchmark::Shutdown();
+  return 0;
+}
