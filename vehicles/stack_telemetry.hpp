@@ -39,6 +39,8 @@ struct StackTelemetry {
   Vec3 F_a_W = Vec3::Zero();         // low-passed interaction force
   Vec3 p_d_W = Vec3::Zero(), v_d_W = Vec3::Zero(), a_d_W = Vec3::Zero();  // desired
   Vec3 p_a_W = Vec3::Zero(), v_a_W = Vec3::Zero(), a_a_W = Vec3::Zero();  // reference
+  double yaw_d_rad = 0.0;            // desired yaw ψ_d
+  bool trajectory_done = false;      // the desired trajectory has ended (Land: on the ground)
 
   // 4-5. tracker (§6.2)
   Vec3 e_p_W = Vec3::Zero(), e_v_W = Vec3::Zero();
