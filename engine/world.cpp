@@ -177,6 +177,14 @@ struct World::VehicleSlot {
   Vec3 tau_contact_W = Vec3::Zero();  // about p0 in W
   RingLoad ring_load;
 
+  // HIL button presses (add_button_override)
+  struct ButtonOverride {
+    double from_s = 0.0, to_s = 0.0;
+    uint32_t mask = 0;
+    uint8_t level = 1;
+  };
+  std::vector<ButtonOverride> button_overrides;
+
   // contact partners (for began/ended events)
   std::array<ContactPartner, kMaxContactPartners> partners{}, partners_prev{};
   int n_partners = 0, n_partners_prev = 0;
@@ -698,6 +706,31 @@ std::string World::clear_disturbances(VehicleId id) {
   return "";
 }
 
+std::string World::add_button_override(VehicleId id, uint32_t mask, double from_s, double to_s, uint8_t level) {
+  VehicleSlot* s = slot(id);
+  if (!s) return "add_button_override: unknown or removed vehicle id " + std::to_string(id.index);
+  const int n = static_cast<int>(s->plant_params.ring.sensors.size());
+  const uint32_t valid = n >= 32 ? ~0u : (1u << n) - 1u;
+  if (mask == 0 || (mask & ~valid) != 0)
+    return "add_button_override: mask must name sensors 1.." + std::to_string(n) + " (got 0x" + [&] {
+      char buf[16];
+      std::snprintf(buf, sizeof buf, "%x", mask);
+      return std::string(buf);
+    }() + ")";
+  if (!std::isfinite(from_s) || std::isnan(to_s) || !(to_s > from_s))
+    return "add_button_override: need a finite from_s before to_s (got " + num(from_s) + ", " + num(to_s) + ")";
+  if (level < 1) return "add_button_override: level must be >= 1";
+  s->button_overrides.push_back({from_s, to_s, mask, level});
+  return "";
+}
+
+std::string World::clear_button_overrides(VehicleId id) {
+  VehicleSlot* s = slot(id);
+  if (!s) return "clear_button_overrides: unknown or removed vehicle id " + std::to_string(id.index);
+  s->button_overrides.clear();
+  return "";
+}
+
 std::string World::set_manual_rotor_speeds(VehicleId id, const std::array<double, kNumRotors>& omega,
                                            bool motors_enabled) {
   const VehicleSlot* s = slot(id);
@@ -1093,7 +1126,18 @@ void World::post_update() {
     for (int i = 0; i < kMaxSensors; ++i) sn.ring_force_N[i] = i < sn.n_sensors ? s.ring_load.f_N[i] : 0.0;
     sn.ring_unsupported_B_N = s.ring_load.unsupported_B_N;
     s.ring_sensor->update(t, sn.ring_force_N);
-    const auto& readings = s.ring_sensor->readings();
+    const auto& sensed = s.ring_sensor->readings();
+    std::array<SensorReading, kMaxSensors> readings = sensed;
+    for (const VehicleSlot::ButtonOverride& o : s.button_overrides) {  // HIL presses
+      if (!(t >= o.from_s && t < o.to_s)) continue;
+      for (int i = 0; i < sn.n_sensors; ++i) {
+        if (!(o.mask >> i & 1u)) continue;
+        const SensorParams& sp = s.plant_params.ring.sensors[i];
+        const int max_level = sp.kind == SensorKind::ForceSensor ? (1 << sp.bits) - 1 : 1;
+        readings[i].active = true;
+        readings[i].level = static_cast<uint8_t>(std::clamp<int>(o.level, 1, max_level));
+      }
+    }
     for (int i = 0; i < sn.n_sensors; ++i) {
       if (readings[i].active != sn.ring_reading[i].active || readings[i].level != sn.ring_reading[i].level) {
         WorldEvent e;

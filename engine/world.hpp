@@ -212,6 +212,15 @@ class World {
   std::string set_armed(VehicleId id, bool armed);
   std::string add_disturbance(VehicleId id, const Disturbance& d);
   std::string clear_disturbances(VehicleId id);
+  // Hardware-in-the-loop button presses (paper §7: the forces were virtual, the buttons
+  // were pressed on the real ring). On [from_s, to_s) the sensors in `mask` (bit i: sensor
+  // i + 1) read active — PushButton level 1, ForceSensor `level` (clamped to its range) —
+  // whatever their true force; the true ring forces (ring_force_N, ground truth) are
+  // untouched. The forced reading is the sensor's reading: ButtonChanged events, the
+  // snapshot and the stack's Measurement all show it. Immediate (not queued); windows
+  // may overlap. Returns "" or an error (unknown id, empty mask, bad window).
+  std::string add_button_override(VehicleId id, uint32_t mask, double from_s, double to_s, uint8_t level = 1);
+  std::string clear_button_overrides(VehicleId id);
   // VehicleControl::Manual vehicles only: rotor speed commands (through the motor lag)
   std::string set_manual_rotor_speeds(VehicleId id, const std::array<double, kNumRotors>& omega_radps,
                                       bool motors_enabled = true);
