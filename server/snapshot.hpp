@@ -1,0 +1,94 @@
+#pragma once
+// Snapshot: one immutable picture of the world at a step boundary, published by the world
+// thread (std::shared_ptr<const Snapshot>) and read by any number of network threads.
+// The JSON of each channel is encoded lazily, at most once per snapshot, by whichever
+// thread asks first (std::call_once), and then shared by every client.
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "vehicles/linalg.hpp"
+#include "vehicles/measurement.hpp"
+#include "vehicles/stack_telemetry.hpp"
+#include "vehicles/vehicle_params.hpp"
+
+namespace phui::server {
+
+// Ground truth of one vehicle (engine only: for display and scoring, never for the stack).
+struct VehicleTruth {
+  Vec3 p_W_m = Vec3::Zero();
+  Vec3 v_W_mps = Vec3::Zero();
+  Mat3 R_WB = Mat3::Identity();
+  Vec3 omega_B_radps = Vec3::Zero();
+  Vec3 F_int_W_N = Vec3::Zero();     // true interaction force (avatar contacts on the ring)
+  Vec3 tau_int_B_Nm = Vec3::Zero();
+  Vec3 F_dis_W_N = Vec3::Zero();     // true disturbance force (wind, weights, mismatch, ...)
+  Vec3 tau_dis_B_Nm = Vec3::Zero();
+  std::array<double, kMaxSensors> sensor_force_N{};  // true force pressing each sensor
+  bool in_contact = false;
+};
+
+struct VehicleFrame {
+  std::string name;
+  bool armed = true;
+  Measurement measurement;   // what the stack saw (including the ring readings)
+  StackTelemetry telemetry;  // every intermediate quantity of the stack
+  VehicleTruth truth;
+};
+
+struct AvatarFrame {
+  std::string name;
+  Vec3 hand_p_W_m = Vec3::Zero();
+  Vec3 body_p_W_m = Vec3::Zero();
+  std::string action;    // "idle", "push", ...
+  std::string target;    // vehicle acted on ("" if none)
+  bool in_contact = false;
+};
+
+struct WorldStatus {
+  bool paused = false;
+  double speed = 1.0;          // requested real-time factor
+  double realtime_factor = 0;  // measured (wall-clock, informative only)
+  bool behind = false;         // the world could not keep the requested pace
+  uint64_t steps = 0;          // physics steps since the last reset
+  bool recording = false;
+};
+
+class Snapshot {
+ public:
+  Snapshot() = default;
+  Snapshot(const Snapshot&) = delete;
+  Snapshot& operator=(const Snapshot&) = delete;
+
+  uint64_t seq = 0;                  // increases with every published snapshot
+  uint64_t epoch = 0;                // increases on reset / scenario load (time restarts)
+  uint64_t description_version = 0;  // WorldDescription::version this snapshot belongs to
+  double t_s = 0.0;                  // sim time
+  int64_t published_ns = 0;          // steady_clock at publication (latency measurement only)
+  WorldStatus world;
+  std::vector<VehicleFrame> vehicles;
+  std::vector<AvatarFrame> avatars;
+
+  // Index of the vehicle called `name`, or -1.
+  int find_vehicle(const std::string& name) const;
+
+  // Call once, after filling the data and before publishing: sizes the encoding cache.
+  void seal();
+
+  // JSON payloads of the channels (the `data` of a telemetry message, the Foxglove
+  // message payload). Thread-safe; encoded on first use. Requires seal().
+  const std::string& world_json() const;
+  const std::string& vehicle_json(std::size_t i) const;
+
+ private:
+  struct Lazy {
+    std::once_flag once;
+    std::string text;
+  };
+  std::unique_ptr<Lazy[]> cache_;  // [0] world, [1 + i] vehicle i
+};
+
+}  // namespace phui::server
