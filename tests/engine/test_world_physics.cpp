@@ -369,27 +369,32 @@ TEST(WorldPhysics, VerticalPushOnTheRingGivesTorqueButNoButton) {
   ASSERT_EQ(w.act(a.value(), act), "");
   NewtonCheck newton;
   int in_contact = 0;
-  double max_button = 0.0;
+  double max_button_ratio = 0.0;
+  bool pressed = false;
   for (int k = 0; k < 3000; ++k) {
     newton.step(w, v.value());
     const VehicleSnapshot& s = w.vehicle(v.value());
-    for (int i = 0; i < 8; ++i) max_button = std::max(max_button, s.ring_force_N[i]);
-    if (s.int_true.F_W_N.norm() < 0.1) continue;
+    const AvatarSnapshot& as = w.avatar(a.value());
+    if (as.phase == AvatarPhase::Press) pressed = true;
+    if (pressed && as.phase != AvatarPhase::Press) break;  // afterwards the free vehicle tumbles
+    const double F = s.int_true.F_W_N.norm();
+    if (F < 0.05) continue;
     ++in_contact;
-    // the torque about the CoM is r × F of the contact points (B): for a downward force
-    // at s1 (x_B = L) it pitches the vehicle nose-down, τ_y = L·|F_z| > 0
-    Vec3 tau = Vec3::Zero();
-    for (int c = 0; c < s.n_contacts; ++c) tau += s.contacts[c].point_B_m.cross(s.R_WB.transpose() * s.contacts[c].force_W_N);
+    for (int i = 0; i < 8; ++i) max_button_ratio = std::max(max_button_ratio, s.ring_force_N[i] / F);
+    // a downward force at s1 (x_B = L) pitches the vehicle nose-down: τ_y = L·|F_z| > 0
     EXPECT_GT(s.int_true.tau_B_Nm.y(), 0.0);
-    EXPECT_LT(std::abs(s.int_true.tau_B_Nm.y() - tau.y()), 0.05 * std::abs(tau.y()) + 1e-9)
-        << "B-frame torque vs pre-step geometry (rotation within one step)";
+    EXPECT_NEAR(s.int_true.tau_B_Nm.y(), L * std::abs(s.int_true.F_W_N.z()), 0.05 * L * F)
+        << "moment arm L (the contact stays within a few mm of the ring top at s1)";
   }
-  EXPECT_GT(in_contact, 100);
-  // vertical loads go to the mounts: no button feels them (the contact normal stays within
-  // a few degrees of z_B while the vehicle tilts, well below the 0.5 N threshold)
-  EXPECT_LT(max_button, 0.5);
-  // Bullet's angular momentum change matches the torque we read (1e-6: Bullet's implicit
-  // gyroscopic term vs our explicit −ω×Iω differ by O(|ω|² dt))
+  EXPECT_GT(in_contact, 250) << "0.3 s of contact";
+  // vertical loads go to the mounts: the buttons feel only the in-plane part, i.e. the
+  // friction of the ring sliding under the hand as the vehicle pitches (at most
+  // μ = μ_hand · μ_vehicle of the normal force) plus the normal's tilt (the following hand
+  // turns its push with the vehicle: below 1 %)
+  const double mu = ad.hand_friction * VehicleDef{}.plant_def.friction;
+  EXPECT_LT(max_button_ratio, mu + 0.01);
+  // Bullet's momentum changes match the force and torque we read (angular: 1e-6, Bullet's
+  // implicit gyroscopic term vs our explicit −ω×Iω differ by O(|ω|² dt))
   EXPECT_LT(newton.max_lin_err, 1e-9);
   EXPECT_LT(newton.max_ang_err, 1e-6);
 }
