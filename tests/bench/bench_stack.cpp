@@ -15,6 +15,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <unistd.h>
 #include <map>
 #include <string>
 #include <vector>
@@ -121,6 +122,9 @@ BENCHMARK(BM_SplitCgalPaper)->DenseRange(1, 8)->Apply(standard)->MinTime(0.2);
 // The console output plus a record of every median, for the table printed at the end.
 class SummaryReporter : public benchmark::ConsoleReporter {
  public:
+  // colours only on a terminal (the table is meant to be pasted into docs/performance.md)
+  SummaryReporter() : ConsoleReporter(::isatty(::fileno(stdout)) ? OO_ColorTabular : OO_Tabular) {}
+
   struct Median {
     double real_ns = 0.0;
     double allocs = -1.0;
