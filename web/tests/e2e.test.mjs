@@ -11,7 +11,8 @@
 // (PHUI_E2E_FAKE=1 runs it against tests/fake_server.mjs instead, for page development.)
 import assert from 'node:assert/strict';
 import { spawn, spawnSync } from 'node:child_process';
-import { existsSync, mkdirSync, rmSync } from 'node:fs';
+import { existsSync, mkdirSync, readFileSync, rmSync } from 'node:fs';
+import { cpus } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { after, before, describe, test } from 'node:test';
 import { fileURLToPath } from 'node:url';
@@ -188,16 +189,18 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
     assert.equal((await hook(page, () => window.__phui.feedback('push'))).error, false, 'the push was accepted');
     // the clicked button lights in the 3D scene
     await waitHook(page, ([v, k]) => window.__phui.scene().vehicles.find((x) => x.name === v).buttonsLit[k - 1] === true, [name, front.n], 10_000);
+    // the red F̂_int arrow points along the pushed sensor's inward normal (in W: R_WB N_i;
+    // cos 45° between neighbouring normals, so > 0.7 also when a neighbour shares the push)
+    await waitHook(page, (v) => window.__phui.scene().vehicles.find((x) => x.name === v).arrows.F_int.length_m > 0.1, name, 10_000);
+    const st = (await hook(page, () => window.__phui.scene())).vehicles.find((v) => v.name === name);
+    const nW = rotate(st.q_WB_wxyz, sensor.normal_B);
+    assert.ok(dot(st.arrows.F_int.dir, nW) > 0.7, `F̂_int arrow ${st.arrows.F_int.dir} along the inward normal ${nW}`);
     await shot(page, '02-push-button-lit.png');
     // F̂_int in the plot: more than half the 3 N push (observer K_I = 5/s reaches 92 % in 0.5 s)
     await waitHook(page, () => {
       const p = window.__phui.plots().find((x) => x.id === 'F_int');
       return p && Math.max(...p.series.slice(0, 3).map((s) => s.max_abs)) > 1.5;
     }, undefined, 10_000);
-    // F̂_int points along the pushed sensor's inward normal (in W: R_WB N_i)
-    const st = (await hook(page, () => window.__phui.scene())).vehicles.find((v) => v.name === name);
-    const nW = rotate(st.q_WB_wxyz, sensor.normal_B);
-    if (st.arrows.F_int.visible) assert.ok(dot(st.arrows.F_int.dir, nW) > 0.7, `F̂_int arrow ${st.arrows.F_int.dir} along the inward normal ${nW}`);
     // the compliant vehicle (σ = 0) yields along the push
     await page.waitForTimeout(2500);
     const afterPush = (await hook(page, () => window.__phui.scene())).vehicles.find((v) => v.name === name);
@@ -205,6 +208,27 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
     assert.ok(Math.hypot(moved[0], moved[1]) > 0.1, `the vehicle moved ${moved.map((x) => x.toFixed(3))} m`);
     assert.ok(dot(moved, nW) > 0.05, `the vehicle moved along the push (${moved.map((x) => x.toFixed(3))} · ${nW.map((x) => x.toFixed(2))})`);
     await shot(page, '03-after-push.png');
+  });
+
+  test('press and hold pushes for as long as the button is held, and stops on release', async () => {
+    const d = await hook(page, () => window.__phui.description());
+    const v = d.vehicles[d.vehicles.length - 1];
+    await page.selectOption('select[name=vehicle]', v.name);
+    await page.getByRole('button', { name: 'Frame', exact: true }).click();
+    await page.waitForTimeout(400);
+    const pts = await hook(page, ([n, list]) => list.map((s) => ({ n: s.number, p: window.__phui.sensorScreenPoint(n, s.number) })), [v.name, v.ring.sensors]);
+    const front = pts.filter((x) => x.p).sort((a, b) => a.p.depth_m - b.p.depth_m)[0];
+    const lit = (k) => hook(page, ([n, i]) => window.__phui.scene().vehicles.find((x) => x.name === n).buttonsLit[i - 1], [v.name, k]);
+    await page.mouse.move(front.p.x, front.p.y);
+    await page.mouse.down();
+    await waitHook(page, ([n, i]) => window.__phui.scene().vehicles.find((x) => x.name === n).buttonsLit[i - 1] === true, [v.name, front.n], 10_000);
+    // held longer than a click's push (duration 1.5 s): still pressed
+    await page.waitForTimeout(2500);
+    assert.equal(await lit(front.n), true, `s${front.n} still pressed while the mouse button is held`);
+    await shot(page, '04a-hold.png');
+    await page.mouse.up();
+    await waitHook(page, ([n, i]) => window.__phui.scene().vehicles.find((x) => x.name === n).buttonsLit[i - 1] === false, [v.name, front.n], 5000);
+    assert.equal((await hook(page, () => window.__phui.feedback('push'))).error, false, 'hold and release accepted');
   });
 
   test('changing σ applies it to the vehicle (read back by an independent client)', async () => {
@@ -290,7 +314,12 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
       await p2.waitForTimeout(1500); // shaders compiled, plots filled
       const f = await fps(p2, 5000);
       const size = await p2.evaluate(() => [innerWidth, innerHeight, devicePixelRatio]);
-      const msg = `fps with 10 vehicles: ${f.toFixed(1)} (requestAnimationFrame count over 5 s, ${size[0]}x${size[1]} px, ${CHROMIUM} headless, software WebGL)`;
+      const load = readFileSync('/proc/loadavg', 'utf8').split(' ').slice(0, 3).join(' ');
+      const tm = await hook(p2, () => window.__phui.frames());
+      const msg =
+        `fps with 10 vehicles: ${f.toFixed(1)} (requestAnimationFrame count over 5 s, ${size[0]}x${size[1]} px, ${CHROMIUM} headless, ` +
+        `software WebGL; ${tm.draw_calls} draw calls/frame, main thread per frame: render ${tm.render_ms.toFixed(1)} ms, ` +
+        `scene update ${tm.update_ms.toFixed(1)} ms, plots ${tm.plots_ms.toFixed(1)} ms per redraw at 10 Hz; load average ${load} on ${cpus().length} cores)`;
       t.diagnostic(msg);
       console.log(msg);
       await shot(p2, '06-ten-vehicles.png');

@@ -133,6 +133,11 @@ export class VehicleObject {
     const arrow = (color: number) => {
       const a = new THREE.ArrowHelper(new THREE.Vector3(1, 0, 0), new THREE.Vector3(), 0.1, color, 0.06, 0.035);
       a.visible = false;
+      // drawn over the vehicle (an arrow from the CoM is otherwise hidden by the frame)
+      for (const part of [a.line, a.cone]) {
+        (part.material as THREE.Material).depthTest = false;
+        part.renderOrder = 5;
+      }
       root.add(a);
       return a;
     };

@@ -25,6 +25,7 @@ const WORLD_RATE_HZ = 30;
 const PLOT_PERIOD_MS = 100; // plots redraw at most 10 times a second
 const HOLD_MS = 300; // a press on a ring longer than this is a continuous push
 const HOLD_DURATION_S = 60; // the longest push the server accepts; ended on release
+const RELEASE_FORCE_N = 0.05; // below any button's activation force (0.5 N default)
 const SERIES_CAPACITY = 3000; // 60 s at 50 Hz
 const TRAIL_CAPACITY = 1500;
 
@@ -130,6 +131,14 @@ export class App implements AppApi {
     this.controls.refresh();
   }
 
+  selected(): string | null {
+    return this.mode_ === 'replay' ? this.replaySelected : this.model.selected;
+  }
+
+  vehicles(): VehicleDescription[] {
+    return this.mode_ === 'replay' ? (this.replayPanel.run?.descriptions() ?? []) : (this.model.description?.vehicles ?? []);
+  }
+
   setPlotWindow(s: number): void {
     this.plots.window_s = s;
     this.replayVersionDrawn = -1;
@@ -176,7 +185,7 @@ export class App implements AppApi {
     if (!run || !v) return;
     this.replaySelected = name;
     this.scene.setSelected(name);
-    this.replayPanel.setVehicle(name);
+    this.controls.refresh();
     this.plots.setSensorCount(v.description.ring.sensors.length);
     this.replayVersionDrawn = -1;
   }
@@ -280,12 +289,26 @@ export class App implements AppApi {
 
   // ends a continuous push: the hand that pushes this vehicle lets go
   private stopHold(p: Press): void {
-    const fb = this.controls.feedback.get('push') ?? null;
-    const busy = (a: { target: string; phase?: string; action: string }) =>
-      a.target === p.vehicle && (a.phase ? a.phase === 'reach' || a.phase === 'press' : a.action !== 'none' && a.action !== 'idle');
-    const hand = p.avatar ?? this.model.world?.avatars.find(busy)?.name ?? null;
-    if (hand) void this.send('release', cmd.release(hand), fb);
-    else void this.send('push', cmd.push(p.vehicle, p.angle_rad, this.push.force_N, 0.05, false), fb); // interrupts the long push
+    void this.letGo(p.vehicle, p.angle_rad, this.controls.feedback.get('push') ?? null, true);
+  }
+
+  // Every hand busy with `vehicle` lets go. Scenario avatars are released by name; the
+  // server's operator hand ("op-<vehicle>") is not addressable by the protocol, so its
+  // press is interrupted by a new push below the activation force lasting 50 ms (the
+  // server replaces the operator hand's action with each push).
+  // `ours`: this page just started a press (interrupt the operator hand even if no frame
+  // has shown it yet).
+  async letGo(vehicle: string, angle_rad: number, fb: Feedback | null, ours = false): Promise<void> {
+    const named = new Set((this.model.description?.avatars ?? []).map((a) => a.name));
+    const busy = (this.model.world?.avatars ?? []).filter(
+      (a) => a.target === vehicle && (a.phase ? a.phase !== 'idle' && a.phase !== 'return' : a.action !== 'none'),
+    );
+    let operator = ours;
+    for (const a of busy) {
+      if (named.has(a.name)) await this.send('release', cmd.release(a.name), fb);
+      else operator = true;
+    }
+    if (operator) await this.send('push', cmd.push(vehicle, angle_rad, RELEASE_FORCE_N, 0.05, false), fb);
   }
 
   private endPress(): void {
@@ -389,7 +412,7 @@ export class App implements AppApi {
       mode: () => this.mode_,
       connection: () => this.client.status,
       control: () => this.client.control,
-      selected: () => (this.mode_ === 'replay' ? this.replaySelected : this.model.selected),
+      selected: () => this.selected(),
       status: () => (this.model.status ? { ...this.model.status } : null),
       description: () => this.model.description,
       scene: () => this.scene.state(),

@@ -145,12 +145,11 @@ export class ControlPanel {
         h('button', {
           type: 'button',
           'data-action': 'clear',
-          title: 'let go (operator hand) and remove the constant forces and weights of this vehicle',
+          title: 'every hand lets go of this vehicle, and its constant forces and weights are removed',
           onclick: () => {
             const v = needVehicle(fPush);
             if (!v) return;
-            for (const a of app.model.world?.avatars ?? []) if (a.target === v) void app.send('release', cmd.release(a.name), fPush);
-            void app.send('clear', cmd.clearDisturbances(v), fPush);
+            void app.letGo(v, app.push.angle_rad, fPush).then(() => app.send('clear', cmd.clearDisturbances(v), fPush));
           },
         }, 'Clear'),
       ),
@@ -303,19 +302,19 @@ export class ControlPanel {
           ? `read-only viewer (${c.error})`
           : 'read-only viewer: enter the token to control';
     this.accessText.dataset.control = String(control);
-    // vehicles
-    const names = replay ? [] : (app.model.description?.vehicles.map((v) => v.name) ?? []);
+    // vehicles (of the replayed run while replaying)
+    const list = app.vehicles();
+    const names = list.map((v) => v.name);
     const current = [...this.vehicleSelect.options].map((o) => o.value);
-    if (replay) {
-      /* the replay panel owns selection then */
-    } else if (current.join('\n') !== names.join('\n')) {
+    if (current.join('\n') !== names.join('\n')) {
       this.vehicleSelect.innerHTML = '';
       for (const n of names) this.vehicleSelect.append(h('option', { value: n }, n));
     }
-    if (!replay && app.model.selected) this.vehicleSelect.value = app.model.selected;
-    const v = app.model.selected ? app.model.vehicle(app.model.selected) : undefined;
+    const sel = app.selected();
+    if (sel) this.vehicleSelect.value = sel;
+    const v = list.find((x) => x.name === sel);
     this.backendText.textContent = v
-      ? `${v.name}: ${v.ring.sensors.length} sensors on a ${fmt(v.ring.radius_m, 2)} m ring, ${fmt(v.mass_kg, 2)} kg, backend ${v.backend ?? 'sim'}`
+      ? `${v.name}: ${v.ring.sensors.length} sensors on a ${fmt(v.ring.radius_m, 2)} m ring, ${fmt(v.mass_kg, 2)} kg, backend ${replay ? 'replay' : (v.backend ?? 'sim')}`
       : '';
     const st = app.model.status;
     this.pauseButton.textContent = st?.paused ? 'Resume' : 'Pause';

@@ -9,7 +9,6 @@ const WANTED = /^(telemetry_.+\.csv|avatars\.csv|events\.jsonl|scenario\.json|su
 export interface ReplayHost {
   startReplay(run: ReplayRun): void;
   stopReplay(): void;
-  selectReplayVehicle(name: string): void;
 }
 
 export class ReplayPanel {
@@ -24,7 +23,6 @@ export class ReplayPanel {
   private readonly scrub: HTMLInputElement;
   private readonly timeText: HTMLElement;
   private readonly playButton: HTMLButtonElement;
-  private readonly vehicleSelect: HTMLSelectElement;
   private readonly info: HTMLElement;
   private readonly controls: HTMLElement;
   private readonly events: HTMLElement;
@@ -41,13 +39,12 @@ export class ReplayPanel {
     this.playButton = h('button', { type: 'button', 'data-action': 'replay_play', onclick: () => this.setPlaying(!this.playing) }, 'Play');
     const speedSel = h('select', { name: 'replay_speed', 'data-control': 'replay_speed', onchange: () => (this.speed = Number(speedSel.value)) });
     for (const s of [0.1, 0.25, 0.5, 1, 2, 4]) speedSel.append(h('option', { value: s, selected: s === 1 }, `${s}×`));
-    this.vehicleSelect = h('select', { name: 'replay_vehicle', 'data-control': 'replay_vehicle', onchange: () => host.selectReplayVehicle(this.vehicleSelect.value) });
     this.info = h('div', { class: 'hint', 'data-status': 'replay' });
     this.events = h('div', { class: 'events-list', 'data-status': 'replay_events' });
     this.controls = h(
       'div',
       { hidden: true },
-      h('div', { class: 'row' }, this.playButton, speedSel, this.vehicleSelect),
+      h('div', { class: 'row' }, this.playButton, speedSel, h('span', { class: 'hint' }, 'vehicle: see Vehicle above')),
       h('div', { class: 'row' }, this.scrub),
       h('div', { class: 'row' }, this.timeText),
       h('div', { class: 'row' }, h('button', { type: 'button', 'data-action': 'live', onclick: () => this.close() }, 'Back to live')),
@@ -78,8 +75,6 @@ export class ReplayPanel {
       this.scrub.max = String(run.t1);
       this.scrub.step = String(Math.max(0.001, (run.t1 - run.t0) / 2000));
       this.scrub.value = String(run.t0);
-      this.vehicleSelect.innerHTML = '';
-      for (const v of run.vehicles) this.vehicleSelect.append(h('option', { value: v.name }, v.name));
       const warn = [...run.warnings];
       if (dirs.size > 1) warn.unshift(`${dirs.size} runs picked; showing ${dir}`);
       this.info.textContent = `${dir}: ${run.vehicles.length} vehicle(s), ${fmt(run.t1 - run.t0, 2)} s, ${run.events.length} events${summaryText(run.summary)}${warn.length ? ' · ' + warn.join(' · ') : ''}`;
@@ -122,10 +117,6 @@ export class ReplayPanel {
     if (!this.run || !this.playing) return;
     this.seek(this.t + dt_real_s * this.speed);
     if (this.t >= this.run.t1) this.setPlaying(false);
-  }
-
-  setVehicle(name: string): void {
-    this.vehicleSelect.value = name;
   }
 
   private updateText(): void {

@@ -99,6 +99,35 @@ describe('LiveModel', () => {
     expect(vis[0].F_ext_true_W_N).toEqual([0, 0, 0]);
   });
 
+  it('an hour of telemetry at 50 Hz (and events) leaves every buffer at its fixed size', () => {
+    const m = new LiveModel({ series_capacity: 3000, path_capacity: 1500, event_capacity: 300, error_capacity: 100 });
+    m.setDescription(DESCRIPTION as never);
+    const w = worldFrame({ t_s: 0, vehicles: [{ name: 'alpha', p: [0, 0, 1] }] });
+    const f = vehicleFrame({ t_s: 0 });
+    const s = m.seriesOf('alpha');
+    const bytes = s.bytes;
+    for (let k = 0; k < 3600 * 50; k++) {
+      const t = k / 50;
+      w.t_s = f.t_s = t;
+      w.vehicles[0].p_W_m = [Math.cos(t), Math.sin(t), 1]; // a circle: every point is new
+      w.vehicles[0].p_a_W_m = [Math.cos(t), Math.sin(t), 1.1];
+      m.applyWorld(w);
+      m.applyVehicle(f);
+      if (k % 50 === 0) m.applyEvents([{ type: 'button', t_s: t, vehicle: 'alpha', sensor: 1, active: k % 100 === 0 }, { type: 'error', t_s: t, message: 'x' }]);
+    }
+    expect(m.seriesOf('alpha')).toBe(s);
+    expect(s.length).toBe(3000);
+    expect(s.bytes).toBe(bytes);
+    expect(s.lastTime()).toBeCloseTo(3600 - 0.02, 9);
+    const tr = m.trailsOf('alpha');
+    expect([tr.flown.length, tr.reference.length, tr.desired.length]).toEqual([1500, 1500, 1]);
+    expect(m.events.length).toBe(300);
+    expect(m.events.total).toBe(3600 * 2);
+    expect(m.errors.length).toBe(100);
+    expect(m.series.size).toBe(1);
+    expect(m.trails.size).toBe(1);
+  });
+
   it('a new epoch (reset) clears the history', () => {
     const m = new LiveModel();
     m.setDescription(DESCRIPTION as never);
