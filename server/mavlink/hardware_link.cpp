@@ -128,6 +128,7 @@ void HardwareLink::on_failsafe_transition(FailsafeState, FailsafeState to, doubl
 void HardwareLink::tick(double t_s) {
   const double dt = have_tick_ ? t_s - last_tick_s_ : 1.0 / nominal_.control_rate_Hz;
   backend_->poll(t_s);
+  collect_backend_events(t_s);  // link edges first: they explain the failsafe's reaction
   const LinkStatus status = backend_->status(t_s);
   const Measurement& raw = backend_->measurement(t_s);
   m_ = raw;

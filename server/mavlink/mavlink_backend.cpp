@@ -50,6 +50,7 @@ std::string validate_mavlink_backend_config(const MavlinkBackendConfig& c) {
       {"link_timeout_s", c.link_timeout_s},         {"heartbeat_timeout_s", c.heartbeat_timeout_s},
       {"pose_timeout_s", c.pose_timeout_s},         {"actuator_timeout_s", c.actuator_timeout_s},
       {"button_timeout_s", c.button_timeout_s},     {"command_timeout_s", c.command_timeout_s},
+      {"command_in_progress_timeout_s", c.command_in_progress_timeout_s},
       {"odometry_position_sigma_m", c.odometry_position_sigma_m},
       {"odometry_attitude_sigma_rad", c.odometry_attitude_sigma_rad}};
   for (const auto& [key, v] : positive)
@@ -228,6 +229,12 @@ void MavlinkBackend::handle(const Frame& f, double t_s) {
     }
     emit(t_s, ack->result == mav::kResultAccepted ? LinkEventKind::CommandAccepted : LinkEventKind::CommandRejected,
          "", ack->command, ack->result);
+    // an accepted arm/disarm is the vehicle's state now (HEARTBEAT confirms it within 1 s)
+    if (ack->result == mav::kResultAccepted && ack->command == mav::kCmdComponentArmDisarm) {
+      const bool armed = it->params[0] > 0.5f;
+      if (armed != armed_) emit(t_s, armed ? LinkEventKind::VehicleArmed : LinkEventKind::VehicleDisarmed);
+      armed_ = armed;
+    }
     pending_.erase(it);
   }
 }
@@ -431,7 +438,9 @@ void MavlinkBackend::send_command(PendingCommand& pc, double t_s) {
 
 void MavlinkBackend::service_commands(double t_s) {
   for (auto it = pending_.begin(); it != pending_.end();) {
-    if (t_s - it->last_send_s < config_.command_timeout_s) {
+    // IN_PROGRESS: the autopilot is working on it; wait longer, without resending
+    const double wait = it->in_progress ? config_.command_in_progress_timeout_s : config_.command_timeout_s;
+    if (t_s - it->last_send_s < wait) {
       ++it;
       continue;
     }

@@ -83,6 +83,7 @@ struct MavlinkBackendConfig {
   double button_timeout_s = 1.0;           // BUTTON_CHANGE older → ring reads inactive
   double command_timeout_s = 0.3;          // wait for COMMAND_ACK before a retry
   int command_retries = 3;                 // resends after the first attempt
+  double command_in_progress_timeout_s = 5.0;  // after MAV_RESULT_IN_PROGRESS: wait this long
   StateEstimatorParams estimator;          // PoseSource::Mocap fusion
   double odometry_position_sigma_m = 0.001;  // ODOMETRY pose covariance (diagonal)
   double odometry_attitude_sigma_rad = 0.005;
