@@ -227,7 +227,11 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
     assert.equal(await lit(front.n), true, `s${front.n} still pressed while the mouse button is held`);
     await shot(page, '04a-hold.png');
     await page.mouse.up();
-    await waitHook(page, ([n, i]) => window.__phui.scene().vehicles.find((x) => x.name === n).buttonsLit[i - 1] === false, [v.name, front.n], 5000);
+    // the hand lets go: the button opens (the world may run slower than real time here)
+    await waitHook(page, ([n, i]) => window.__phui.scene().vehicles.find((x) => x.name === n).buttonsLit[i - 1] === false, [v.name, front.n], 15_000).catch(async (e) => {
+      const s = await hook(page, () => ({ t: window.__phui.status(), scene: window.__phui.scene(), errors: window.__phui.errors() }));
+      throw new Error(`${e.message}\n${JSON.stringify(s).slice(0, 3000)}`);
+    });
     assert.equal((await hook(page, () => window.__phui.feedback('push'))).error, false, 'hold and release accepted');
   });
 

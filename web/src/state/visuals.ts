@@ -2,7 +2,7 @@
 // frames (world channel + vehicle channel) or from a replayed run, so that the scene
 // does not care where the data came from. All in W.
 import type { QuatWxyz, Vec3, VehicleFrame, WorldFrameAvatar, WorldFrameVehicle } from '../protocol/messages';
-import { add } from './frames';
+import { add, isVec3 } from './frames';
 
 export interface VehicleVisual {
   name: string;
@@ -22,7 +22,8 @@ export interface VehicleVisual {
 export interface AvatarVisual {
   name: string;
   hand_p_W_m: Vec3;
-  body_p_W_m: Vec3 | null; // feet; null: not recorded (replay)
+  body_p_W_m: Vec3 | null; // feet; null: not drawn (not recorded in a replay, or the
+  // server's operator hand, which has no body of its own)
   in_contact: boolean;
   action: string;
 }
@@ -46,6 +47,8 @@ export function vehicleVisual(w: WorldFrameVehicle, f: VehicleFrame | null): Veh
   };
 }
 
-export function avatarVisual(a: WorldFrameAvatar): AvatarVisual {
-  return { name: a.name, hand_p_W_m: a.hand_p_W_m, body_p_W_m: a.body_p_W_m, in_contact: a.in_contact, action: a.action };
+// `listed`: the avatar is in the world description (the server's operator hands
+// "op-<vehicle>" are not: they are drawn as a hand only)
+export function avatarVisual(a: WorldFrameAvatar, listed = true): AvatarVisual {
+  return { name: a.name, hand_p_W_m: a.hand_p_W_m, body_p_W_m: listed && isVec3(a.body_p_W_m) ? a.body_p_W_m : null, in_contact: a.in_contact, action: a.action };
 }

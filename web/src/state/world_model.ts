@@ -190,7 +190,9 @@ export class LiveModel {
   }
 
   avatarVisuals(): AvatarVisual[] {
-    return this.world ? this.world.avatars.map(avatarVisual) : [];
+    if (!this.world) return [];
+    const listed = new Set((this.description?.avatars ?? []).map((a) => a.name));
+    return this.world.avatars.map((a) => avatarVisual(a, listed.has(a.name)));
   }
 }
 

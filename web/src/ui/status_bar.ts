@@ -79,7 +79,8 @@ export class StatusBar {
     this.errorButton.textContent = `${total} error${total === 1 ? '' : 's'}`;
     this.errorButton.dataset.count = String(total);
     const last = errors[errors.length - 1];
-    this.errorLatest.textContent = last ? `${last.source}: ${last.message}` : '';
+    // server messages already start with the op ("set_params.params…: …"): no repeat
+    this.errorLatest.textContent = last ? (last.message.startsWith(last.source) ? last.message : `${last.source}: ${last.message}`) : '';
     this.errorLatest.title = this.errorLatest.textContent;
     this.errorList.innerHTML = '';
     for (const e of [...errors].reverse())

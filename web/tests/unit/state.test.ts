@@ -97,6 +97,14 @@ describe('LiveModel', () => {
     expect(vis).toHaveLength(1);
     expect(vis[0].p_d_W_m).toEqual([1.99, 0, 1]);
     expect(vis[0].F_ext_true_W_N).toEqual([0, 0, 0]);
+    // the listed avatar has a body; the server's operator hand (not listed) is a hand only
+    const w = worldFrame({ t_s: 5, vehicles: [{ name: 'alpha', p: [0, 0, 1] }] });
+    w.avatars.push({ ...w.avatars[0], name: 'op-alpha' });
+    m.applyWorld(w);
+    expect(m.avatarVisuals().map((a) => [a.name, a.body_p_W_m !== null])).toEqual([
+      ['hand', true],
+      ['op-alpha', false],
+    ]);
   });
 
   it('an hour of telemetry at 50 Hz (and events) leaves every buffer at its fixed size', () => {
