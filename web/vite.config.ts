@@ -21,7 +21,9 @@ function shippedScenarios(): Plugin {
         files = [];
       }
       this.addWatchFile(dir);
-      return `export default ${JSON.stringify(files.map((f) => 'configs/scenarios/' + f))};`;
+      // file names: `phui serve` resolves `world load` scenarios inside its scenario
+      // directories (configs/scenarios, and the directory of --scenario)
+      return `export default ${JSON.stringify(files)};`;
     },
   };
 }

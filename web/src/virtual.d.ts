@@ -1,4 +1,4 @@
 declare module 'virtual:phui-scenarios' {
-  const scenarios: string[]; // "configs/scenarios/<name>.json", sorted
+  const scenarios: string[]; // file names in configs/scenarios ("<name>.json"), sorted
   export default scenarios;
 }

@@ -333,6 +333,23 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
     }
   });
 
+  test('loading a shipped scenario from the World panel replaces the served world', async (t) => {
+    const options = await page.$$eval('select[name=scenario] option', (o) => o.map((x) => x.value));
+    const file = 'paper-phui-sec9-1.json';
+    if (!options.includes(file)) return t.skip(`${file} is not among the shipped scenarios (${options.join(', ')})`);
+    await page.selectOption('select[name=scenario]', file);
+    await page.click('[data-action=load]');
+    await waitHook(page, () => window.__phui.description()?.scenario === 'paper-phui-sec9-1', undefined, 20_000);
+    assert.equal((await hook(page, () => window.__phui.feedback('world'))).error, false);
+    const d = await hook(page, () => window.__phui.description());
+    await waitHook(page, (names) => {
+      const v = window.__phui.scene().vehicles.filter((x) => x.visible).map((x) => x.name).sort();
+      return JSON.stringify(v) === JSON.stringify(names);
+    }, d.vehicles.map((v) => v.name).sort(), 15_000);
+    await page.waitForTimeout(500);
+    await shot(page, '06b-scenario-loaded.png');
+  });
+
   test('the page reconnects by itself when the server restarts, control included', async () => {
     const port = server.port;
     await server.stop();

@@ -210,6 +210,8 @@ export class App implements AppApi {
       this.controls.invalidateParams();
     });
     c.on('world_changed', (m) => {
+      const h = c.hello;
+      if (h) this.status.setServer(`${h.server.name} ${h.server.version} · ${m.world.scenario || 'no scenario'}`);
       this.applyDescription(m.world);
       this.updateSubscriptions();
       this.controls.invalidateParams();

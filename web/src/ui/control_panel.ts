@@ -238,7 +238,7 @@ export class ControlPanel {
     const speedSel = h('select', { name: 'speed', 'data-control': 'speed', onchange: () => void app.send('world', cmd.world('speed', Number(speedSel.value)), fWorld) });
     for (const s of [0.1, 0.25, 0.5, 1, 2, 5, 10]) speedSel.append(h('option', { value: s, selected: s === 1 }, `${s}×`));
     const scenarioSel = h('select', { name: 'scenario', 'data-control': 'scenario' });
-    for (const s of scenarios) scenarioSel.append(h('option', { value: s }, s.replace(/^configs\/scenarios\//, '')));
+    for (const s of scenarios) scenarioSel.append(h('option', { value: s }, s));
     if (scenarios.length === 0) scenarioSel.append(h('option', { value: '' }, '(no shipped scenarios)'));
     this.recordButton = h('button', {
       type: 'button',

@@ -28,7 +28,7 @@ describe('request builders match the server schemas', () => {
     ['reset', cmd.world('reset')],
     ['step', cmd.world('step', 10)],
     ['speed', cmd.world('speed', 0.5)],
-    ['load', cmd.world('load', 'configs/scenarios/x.json')],
+    ['load', cmd.world('load', 'paper-phui-sec9-1.json')],
     ['record start', cmd.record(true, 'demo')],
     ['record stop', cmd.record(false)],
   ];
