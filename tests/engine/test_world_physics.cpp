@@ -214,6 +214,56 @@ TEST(WorldPhysics, ConstantDisturbanceInHIsTheTrueDisturbance) {
   EXPECT_LT(newton.max_ang_err, 1e-6);
 }
 
+TEST(WorldPhysics, RotorDragAndGroundEffectAreRealForcesTheVehicleDoesNotKnow) {
+  // rotor drag: F_i = −k_rd ω_i (I − z zᵀ) v_rel at each hub; equal rotors, v ∥ x_B:
+  // F = −k_rd Σω_i v, no moment (Σ p_i = 0)
+  {
+    World w(zero_g_world());
+    VehicleDef d = manual_vehicle("drag", Vec3::Zero(), false);
+    d.v_W_mps = Vec3(1.0, 0.0, 0.0);
+    d.plant_def.rotor_drag = true;
+    const auto id = w.add_vehicle(d);
+    ASSERT_TRUE(id) << id.error();
+    const VehicleSnapshot& s = w.vehicle(id.value());
+    const double wr = 500.0;
+    // start at 500 rad/s: hold the command there from the first step
+    ASSERT_EQ(w.set_manual_rotor_speeds(id.value(), {wr, wr, wr, wr}), "");
+    w.step_for(0.3);  // motors settle (10 time constants)
+    NewtonCheck newton;
+    newton.step(w, id.value());
+    double sum_w = 0.0;
+    for (double wi : s.rotor_speed_radps) sum_w += wi;
+    const Vec3 v_prev = s.v_W_mps - s.a_W_mps2 * w.dt_s();  // the velocity the drag saw
+    const Vec3 F_expected = -d.plant_def.rotor_drag_Ns_per_m_radps * sum_w * Vec3(v_prev.x(), v_prev.y(), 0.0);
+    EXPECT_NEAR((s.phys_true.F_W_N - F_expected).norm(), 0.0, 1e-9);
+    EXPECT_LT(s.phys_true.tau_B_Nm.norm(), 1e-9);
+    // matched plant: ext = phys, except the gravity the stack believes in and this world
+    // lacks: m_n a + m_n g_n e3 − ρ R e3 = F_phys + m_n g_n e3
+    EXPECT_NEAR((s.ext_true.F_W_N - s.phys_true.F_W_N - d.nominal.mass_kg * d.nominal.gravity_mps2 * Vec3::UnitZ()).norm(),
+                0.0, 1e-9);
+    EXPECT_NEAR(s.thrust_applied_N, 4.0 * d.nominal.k_f_N_per_radps2 * s.rotor_speed_radps[0] * s.rotor_speed_radps[0],
+                1e-6) << "the applied wrench (Measurement::applied) excludes the drag";
+    EXPECT_LT(newton.max_lin_err, 1e-9);
+  }
+  // ground effect: thrust gain 1/(1 − (R_p/4z)²) at hub height z (Cheeseman & Bennett)
+  {
+    World w;  // ground at z = 0
+    const double z = 0.2;
+    VehicleDef d = manual_vehicle("low", Vec3(0.0, 0.0, z), true);
+    d.plant_def.ground_effect = true;
+    const auto id = w.add_vehicle(d);
+    ASSERT_TRUE(id) << id.error();
+    w.step();
+    const VehicleSnapshot& s = w.vehicle(id.value());
+    const double q = d.plant_def.prop_radius_m / (4.0 * z);
+    const double gain = 1.0 / (1.0 - q * q);
+    EXPECT_NEAR(s.phys_true.F_W_N.z(), (gain - 1.0) * s.thrust_applied_N, 1e-9);
+    EXPECT_NEAR(s.ext_true.F_H_N.z(), (gain - 1.0) * s.thrust_applied_N, 1e-9) << "a disturbance for the stack";
+    EXPECT_GT(s.a_W_mps2.z(), 0.0) << "at hover thrust the surplus lifts the vehicle";
+    EXPECT_EQ(s.n_contacts, 0);
+  }
+}
+
 // ---- contacts on the ring ---------------------------------------------------------------------
 
 struct PushResult {
