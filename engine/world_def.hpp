@@ -151,13 +151,7 @@ struct AvatarDef {
   std::string name = "human";
   double hand_radius_m = 0.04;     // a fist
   double hand_mass_kg = 0.5;       // effective mass of hand + forearm at the contact
-  // Coulomb friction of the hand (combined with the vehicle's 1.0 by product). Low on
-  // purpose: a following hand is tied to the ring point through the arm target, which makes
-  // it far stiffer tangentially than a real wrist; with μ >= 0.2 the friction couples the
-  // ring's roll wobble into the push (measured at μ = 0.2: the contact force fluctuates 25 %
-  // more, the vertical force 60 % more; at 0.6 the hand loses the ring), with μ <= 0.1 the
-  // push is within 5 % of a frictionless one (docs/ring-model.md).
-  double hand_friction = 0.1;
+  double hand_friction = 0.6;      // skin on plastic
   // compliant contact of the hand (skin and flesh): Bullet soft contact, series with the
   // (rigid) ring; a rigid hand would turn every touch into a one-step impulse spike
   double contact_stiffness_Npm = 5000.0;

@@ -102,12 +102,7 @@ bool ClientHub::send_control(Session& s, const std::string& text) {
   }
   s.link->send_text(text);
   stats_.bytes_sent += text.size();
-  note_buffered(s);
   return true;
-}
-
-void ClientHub::note_buffered(const Session& s) {
-  stats_.max_buffered_bytes = std::max(stats_.max_buffered_bytes, s.link->buffered_bytes());
 }
 
 bool ClientHub::send_control_binary(Session& s, const std::string& bytes) {
@@ -120,7 +115,6 @@ bool ClientHub::send_control_binary(Session& s, const std::string& bytes) {
   }
   s.link->send_binary(bytes);
   stats_.bytes_sent += bytes.size();
-  note_buffered(s);
   return true;
 }
 
@@ -132,7 +126,6 @@ void ClientHub::send_telemetry(Session& s, const std::string& frame, bool binary
   if (binary) s.link->send_binary(frame);
   else s.link->send_text(frame);
   stats_.bytes_sent += frame.size();
-  note_buffered(s);
 }
 
 void ClientHub::send_error(Session& s, const nlohmann::json* id, const std::string& op, ErrorCode code,

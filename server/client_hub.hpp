@@ -47,7 +47,6 @@ struct HubStats {
   uint64_t events_sent = 0;
   uint64_t disconnected_slow = 0;  // closed for exceeding the control budget
   uint64_t bytes_sent = 0;
-  std::size_t max_buffered_bytes = 0;  // the most any client had queued (after a send)
 };
 
 class ClientHub {
@@ -87,7 +86,6 @@ class ClientHub {
   bool send_control_binary(Session& s, const std::string& bytes);
   bool telemetry_room(const Session& s) const;
   void send_telemetry(Session& s, const std::string& frame, bool binary);
-  void note_buffered(const Session& s);
   void send_error(Session& s, const nlohmann::json* id, const std::string& op, ErrorCode code,
                   const std::string& message);
 

@@ -43,8 +43,7 @@ struct AvatarFrame {
   std::string name;
   Vec3 hand_p_W_m = Vec3::Zero();
   Vec3 body_p_W_m = Vec3::Zero();
-  std::string action;    // the current (or last) action: "idle", "push_sensor", ...
-  std::string phase;     // "idle", "reach", "press", ...
+  std::string action;    // "idle", "push", ...
   std::string target;    // vehicle acted on ("" if none)
   bool in_contact = false;
 };

@@ -73,8 +73,7 @@ std::string encode_world_frame(const Snapshot& s) {
   for (const auto& a : s.avatars) {
     w.begin_object();
     w.field("name", a.name).field("hand_p_W_m", a.hand_p_W_m).field("body_p_W_m", a.body_p_W_m);
-    w.field("action", a.action).field("phase", a.phase).field("target", a.target);
-    w.field("in_contact", a.in_contact);
+    w.field("action", a.action).field("target", a.target).field("in_contact", a.in_contact);
     w.end_object();
   }
   w.end_array();

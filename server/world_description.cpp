@@ -55,8 +55,7 @@ nlohmann::json to_json(const WorldDescription& d) {
             {"record", d.features.record},
             {"spawn_vehicle", d.features.spawn_vehicle},
             {"avatars", d.features.avatars},
-            {"disturbances", d.features.disturbances},
-            {"wind", d.features.wind}}},
+            {"disturbances", d.features.disturbances}}},
           {"vehicles", vehicles},
           {"avatars", avatars}};
 }
