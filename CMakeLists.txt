@@ -15,12 +15,25 @@ endif()
 option(PHUI_BUILD_TESTS "Build unit/integration tests" ON)
 option(PHUI_BUILD_BENCHMARKS "Build Google Benchmark binaries" ON)
 option(PHUI_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# libFuzzer targets tests/fuzz/fuzz_*.cpp (clang only; instruments all code for coverage
+# with -fsanitize=fuzzer-no-link). Combine with PHUI_SANITIZE=ON; `--target fuzz` builds
+# just the fuzzers and the libraries they link (scripts/test: build-fuzz, docs/ci.md).
+option(PHUI_FUZZ "Build the libFuzzer targets (clang; use with PHUI_SANITIZE)" OFF)
 
 # Warnings for our own code only (third-party headers are included as SYSTEM).
 set(PHUI_WARNINGS -Wall -Wextra -Wpedantic -Wshadow=local -Wno-missing-field-initializers)
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  list(REMOVE_ITEM PHUI_WARNINGS -Wshadow=local)  # GCC-only spelling (clang: unknown option)
+endif()
 if(PHUI_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(PHUI_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PHUI_FUZZ needs clang (libFuzzer): add -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # ---- third-party (Debian packages, installed by scripts/install-deps) ----
@@ -47,7 +60,7 @@ add_subdirectory(engine)
 add_subdirectory(server)
 add_subdirectory(tools/phui)
 
-if(PHUI_BUILD_TESTS OR PHUI_BUILD_BENCHMARKS)
+if(PHUI_BUILD_TESTS OR PHUI_BUILD_BENCHMARKS OR PHUI_FUZZ)
   enable_testing()
   add_subdirectory(tests)
 endif()

@@ -156,8 +156,9 @@ void Avatar::start(const AvatarAction& action, const AvatarContactSpec& spec, do
 void Avatar::contact_in_W(const AvatarVehicleView& view, Vec3& h_W, Vec3& d_W, Vec3& v_h_W) const {
   const double offset = spec_.surface_offset_m + def_.hand_radius_m;
   if (spec_.vehicle_relative) {
-    d_W = view.R_WB * spec_.d;
-    const Vec3 c_W = view.p_W_m + view.R_WB * spec_.c;
+    const Mat3 R = view.R_WB;
+    d_W = R * spec_.d;
+    const Vec3 c_W = view.p_W_m + R * spec_.c;
     h_W = c_W - d_W * offset;
     v_h_W = view.v_W_mps + view.omega_W_radps.cross(h_W - view.p_W_m);
   } else {
@@ -223,6 +224,7 @@ GripForce Avatar::pre_step(double t_s, const AvatarVehicleView& view) {
         if (action_.kind == AvatarActionKind::Impact) {
           set_phase(AvatarPhase::Launch, t_s);
           launch_start_W_ = x_h;
+          launch_touched_ = false;
           hand_->setLinearVelocity(to_bt(vh + d * action_.speed_mps));
           x_t_ = x_h;
           v_t_ = vh + d * action_.speed_mps;
@@ -260,8 +262,12 @@ GripForce Avatar::pre_step(double t_s, const AvatarVehicleView& view) {
       x_t_ = x_h;
       v_t_ = v_h;
       slack = true;
+      // the arm stays slack through the whole impact (the contact alone decides its
+      // impulse), and retracts once the hand has separated
       const double travelled = (x_h - launch_start_W_).dot(d);
-      if (touching_target_ || travelled > kImpactStandoff_m + kLaunchOvershoot_m) {
+      if (touching_target_) launch_touched_ = true;
+      if ((launch_touched_ && !touching_) || travelled > kImpactStandoff_m + kLaunchOvershoot_m ||
+          t_in_phase > 1.0) {
         set_phase(AvatarPhase::BackOff, t_s);
       }
       break;
@@ -320,7 +326,17 @@ GripForce Avatar::pre_step(double t_s, const AvatarVehicleView& view) {
   } else {
     const Vec3 Fa = K_ * (x_t_ - x_h) + D_ * (v_t_ - v_h);
     capped_ = Fa.norm() > def_.max_force_N;
-    F_arm_ = clamp_norm(Fa, def_.max_force_N);
+    const bool pressing = phase_ == AvatarPhase::Press || phase_ == AvatarPhase::Hold;
+    if (capped_ && pressing) {
+      // a saturated push keeps its aim: the part across the push direction (which holds
+      // the hand on the thin ring tube) has priority, the push along d gets the rest
+      const Vec3 F_par = d * d.dot(Fa);
+      const Vec3 F_perp = clamp_norm(Fa - F_par, def_.max_force_N);
+      const double rest = std::sqrt(std::max(0.0, def_.max_force_N * def_.max_force_N - F_perp.squaredNorm()));
+      F_arm_ = F_perp + clamp_norm(F_par, rest);
+    } else {
+      F_arm_ = clamp_norm(Fa, def_.max_force_N);
+    }
   }
   Vec3 F_hand = F_arm_;
 

@@ -1,7 +1,9 @@
 #pragma once
 // Avatar: a scripted human — a hand that really collides, on a spring-damper "arm".
 //   pre_step:  (action, phase, target vehicle pose) => arm target x_t, v_t; arm force
-//              F = K (x_t − x) + D (v_t − v), |F| <= max_force_N, applied to the hand;
+//              F = K (x_t − x) + D (v_t − v), |F| <= max_force_N, applied to the hand
+//              (while pressing, a saturated force keeps its component across the push
+//              direction first, so a maximal push does not slide off the ring tube);
 //              grip force (Pull) on hand and vehicle
 //   post_step: (hand contacts of the step) => phase changes, contact force, events
 //
@@ -29,8 +31,10 @@
 //           at most, easing in. Lasts duration_s from the first touch (or from
 //           approach_timeout_s into the phase if it never touches).
 //   Launch: the hand is set moving at speed_mps along d (a throw of the forearm) and the
-//           arm goes slack (target = hand) until the first contact or 5 cm past the
-//           ring, then BackOff.
+//           arm goes slack (target = hand, no force) until the hand has touched and
+//           separated again (or passed 5 cm beyond the ring, or 1 s), then BackOff. The
+//           impulse is then the contact's alone: (1 + e) μ v with μ = m_h m_v/(m_h + m_v)
+//           for a radial hit and e the restitution of the soft hand contact.
 //   Grab:   the target moves slowly (0.15 m/s) to 2 mm short of h (the hand closes around
 //           the ring without pressing it); within 1 mm of that point (or at contact) the grip
 //           closes: a spring-damper (grip_stiffness_Npm, ζ = grip_damping_ratio) joins
@@ -163,6 +167,7 @@ class Avatar {
   Vec3 frozen_goal_W_ = Vec3::Zero();   // no-follow press/hold goal; BackOff/Idle hold point
   bool frozen_valid_ = false;
   Vec3 launch_start_W_ = Vec3::Zero();
+  bool launch_touched_ = false;
   Vec3 anchor_B_ = Vec3::Zero();        // grip anchor on the vehicle (B)
   bool gripping_ = false;
   AvatarVehicleView last_view_;

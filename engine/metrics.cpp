@@ -90,9 +90,10 @@ struct RunMetrics::VehicleMetrics {
   double geofence_max_exit_m = 0.0;
   double min_z_m = kInf, max_tilt_deg = 0.0, max_speed_mps = 0.0;
 
-  // vehicle–vehicle bumps (episodes of touching another vehicle)
-  int64_t bumps = 0;
-  bool bumping = false;
+  // vehicle–vehicle bumps: episodes of another vehicle touching the ring hard enough to
+  // press a button (gaps < contact_merge_gap_s bridged), and whether the split saw them
+  int64_t bumps = 0, bumps_detected = 0;
+  bool bump_detected = false;   // the current (last) bump was reported by the split
   double last_bump_t = -kInf;
 
   // contacts (truth side every step, stack side at control ticks)
@@ -100,7 +101,7 @@ struct RunMetrics::VehicleMetrics {
   bool open = false;               // a contact is in progress (possibly in a short gap)
   double last_raw_t = -kInf;       // last step where the contact criterion held
   Vec3 direction_sum = Vec3::Zero();
-  Vec3 p_start = Vec3::Zero();
+  Vec3 p_start = Vec3::Zero();     // p − p_d when the current contact started
   uint64_t avatar_slots_seen = 0;  // avatars already named in the current contact
   // samples of a gap inside an open contact: merged into "during" if it resumes, else "after"
   double gap_max_dev = 0.0, gap_last_above_t = kNaN;
@@ -210,19 +211,19 @@ void RunMetrics::on_step(const World& world) {
         avatar_touch = true;
         if (vc.partner.avatar.index >= 0 && vc.partner.avatar.index < 64) avatar_slots |= 1ull << vc.partner.avatar.index;
       }
-      if (vc.partner.kind == ContactPartnerKind::Vehicle) vehicle_touch = true;
+      if (vc.partner.kind == ContactPartnerKind::Vehicle && vc.on_ring) vehicle_touch = true;
     }
     uint32_t pressed = 0;
     for (int i = 0; i < v.n_sensors && i < kMaxSensors; ++i)
       if (s.ring_force_N[i] > v.activation_N[i]) pressed |= 1u << i;
     const bool raw = avatar_touch && pressed != 0;
 
-    if (vehicle_touch) {
-      if (!v.bumping && t - v.last_bump_t > merge_gap) ++v.bumps;
-      v.bumping = true;
+    if (vehicle_touch && pressed != 0) {
+      if (t - v.last_bump_t > merge_gap) {
+        ++v.bumps;
+        v.bump_detected = false;
+      }
       v.last_bump_t = t;
-    } else {
-      v.bumping = false;
     }
 
     if (raw) {
@@ -236,7 +237,7 @@ void RunMetrics::on_step(const World& world) {
         v.contacts.push_back(std::move(r));
         v.open = true;
         v.direction_sum.setZero();
-        v.p_start = s.p_W_m;
+        v.p_start = s.p_W_m - s.telemetry.p_d_W;  // deviation from p_d (the stack's last tick)
         v.avatar_slots_seen = 0;
         v.gap_max_dev = 0.0;
         v.gap_last_above_t = kNaN;
@@ -267,6 +268,7 @@ void RunMetrics::on_step(const World& world) {
       // the contact ended at its last step; the gap samples start its after window
       ContactRecord& r = *v.current();
       v.open = false;
+      r.push = r.t_end_s - r.t_start_s >= params_.push_min_duration_s;
       v.after_open = true;
       r.max_dev_after_m = v.gap_max_dev;
       v.after_last_above_t = v.gap_last_above_t;
@@ -323,6 +325,10 @@ void RunMetrics::on_step(const World& world) {
 
     // contacts: detection, reported sensors, deviations, recovery, displacement
     const bool split_reports = tel.split.n_active > 0 && tel.split.F_int_H.norm() > 0.0;
+    if (v.bumps > 0 && !v.bump_detected && split_reports && t <= v.last_bump_t + params_.detection_timeout_s) {
+      v.bump_detected = true;
+      ++v.bumps_detected;
+    }
     if (ContactRecord* r = v.current()) {
       const bool in_timeout = t <= r->t_end_s + params_.detection_timeout_s;
       if ((v.open || in_timeout) && t >= r->t_start_s) {
@@ -348,7 +354,7 @@ void RunMetrics::on_step(const World& world) {
         v.after_now_above = above;
       }
       if ((v.open || v.displacement_open) && r->direction_W.squaredNorm() > 0.0) {
-        r->displacement_along_push_m = (s.p_W_m - v.p_start).dot(r->direction_W);
+        r->displacement_along_push_m = (s.p_W_m - tel.p_d_W - v.p_start).dot(r->direction_W);
         if (v.displacement_open && t >= v.displacement_until_t) v.displacement_open = false;
       }
     }
@@ -375,6 +381,7 @@ void RunMetrics::finish(double t_end_s) {
     if (!r) continue;
     if (v.open) {  // still in contact at the end (or in a gap): no after window
       v.open = false;
+      r->push = r->t_end_s - r->t_start_s >= params_.push_min_duration_s;
       r->max_dev_during_m = std::max(r->max_dev_during_m, v.gap_max_dev);
       r->recovery_s = kInf;
       r->after_window_s = 0.0;
@@ -426,6 +433,13 @@ std::vector<std::pair<std::string, std::function<double(const V&)>>> metric_tabl
     for (const ContactRecord& c : v.contacts) x = combine(x, f(c));
     return v.contacts.empty() ? kNaN : x;
   };
+  const auto over_pushes = [](const V& v, auto&& f, double init, auto&& combine) {
+    double x = init;
+    int n = 0;
+    for (const ContactRecord& c : v.contacts)
+      if (c.push) x = combine(x, f(c)), ++n;
+    return n ? x : kNaN;
+  };
   const auto mx = [](double a, double b) { return std::max(a, b); };
   const auto mn = [](double a, double b) { return std::min(a, b); };
   t.emplace_back("contacts.count", [](const V& v) { return static_cast<double>(v.contacts.size()); });
@@ -445,35 +459,42 @@ std::vector<std::pair<std::string, std::function<double(const V&)>>> metric_tabl
       if (c.detected) sum += c.latency_s, ++n;
     return n ? sum / n : kNaN;
   });
-  t.emplace_back("contacts.min_displacement_along_push_m", [=](const V& v) {
-    return over_contacts(v, [](const ContactRecord& c) { return c.displacement_along_push_m; }, kInf, mn);
+  t.emplace_back("contacts.impacts", [](const V& v) {
+    return static_cast<double>(std::count_if(v.contacts.begin(), v.contacts.end(), [](const auto& c) { return !c.push; }));
   });
   t.emplace_back("contacts.max_peak_force_N", [=](const V& v) {
     return over_contacts(v, [](const ContactRecord& c) { return c.peak_force_N; }, 0.0, mx);
   });
   t.emplace_back("pushes.max_deviation_during_m", [=](const V& v) {
-    return over_contacts(v, [](const ContactRecord& c) { return c.max_dev_during_m; }, 0.0, mx);
+    return over_pushes(v, [](const ContactRecord& c) { return c.max_dev_during_m; }, 0.0, mx);
   });
   t.emplace_back("pushes.max_deviation_after_m", [=](const V& v) {
-    return over_contacts(v, [](const ContactRecord& c) { return c.max_dev_after_m; }, 0.0, mx);
+    return over_pushes(v, [](const ContactRecord& c) { return c.max_dev_after_m; }, 0.0, mx);
   });
   t.emplace_back("pushes.max_recovery_s", [=](const V& v) {
-    return over_contacts(v, [](const ContactRecord& c) { return c.recovery_s; }, 0.0, mx);
+    return over_pushes(v, [](const ContactRecord& c) { return c.recovery_s; }, 0.0, mx);
   });
   t.emplace_back("pushes.min_recovery_s", [=](const V& v) {
-    return over_contacts(v, [](const ContactRecord& c) { return c.recovery_s; }, kInf, mn);
+    return over_pushes(v, [](const ContactRecord& c) { return c.recovery_s; }, kInf, mn);
+  });
+  t.emplace_back("pushes.count", [](const V& v) {
+    return static_cast<double>(std::count_if(v.contacts.begin(), v.contacts.end(), [](const auto& c) { return c.push; }));
+  });
+  t.emplace_back("pushes.min_displacement_m", [=](const V& v) {
+    return over_pushes(v, [](const ContactRecord& c) { return c.displacement_along_push_m; }, kInf, mn);
   });
   t.emplace_back("pushes.unrecovered", [](const V& v) {
-    return static_cast<double>(
-        std::count_if(v.contacts.begin(), v.contacts.end(), [](const auto& c) { return std::isinf(c.recovery_s); }));
+    return static_cast<double>(std::count_if(v.contacts.begin(), v.contacts.end(),
+                                             [](const auto& c) { return c.push && std::isinf(c.recovery_s); }));
   });
   t.emplace_back("pushes.min_final_offset_m", [=](const V& v) {
-    return over_contacts(v, [](const ContactRecord& c) { return c.final_offset_m; }, kInf, mn);
+    return over_pushes(v, [](const ContactRecord& c) { return c.final_offset_m; }, kInf, mn);
   });
   t.emplace_back("pushes.max_final_offset_m", [=](const V& v) {
-    return over_contacts(v, [](const ContactRecord& c) { return c.final_offset_m; }, 0.0, mx);
+    return over_pushes(v, [](const ContactRecord& c) { return c.final_offset_m; }, 0.0, mx);
   });
   t.emplace_back("bumps.count", [](const V& v) { return static_cast<double>(v.bumps); });
+  t.emplace_back("bumps.undetected", [](const V& v) { return static_cast<double>(v.bumps - v.bumps_detected); });
 
   static constexpr const char* kStatusNames[kNumStatus] = {"ok", "none_active", "degenerate", "solver_failure"};
   for (int k = 0; k < kNumStatus; ++k)
@@ -596,7 +617,8 @@ nlohmann::json RunMetrics::to_json() const {
                           {"max_deviation_after_m", c.max_dev_after_m},
                           {"recovery_s", number(c.recovery_s)},
                           {"final_offset_m", number(c.final_offset_m)},
-                          {"after_window_s", c.after_window_s}});
+                          {"after_window_s", c.after_window_s},
+                          {"push", c.push}});
     }
     j["contacts"] = std::move(contacts);
     out[v.name] = std::move(j);

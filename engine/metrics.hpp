@@ -19,12 +19,15 @@
 //    contact_merge_gap_s are bridged. Detected at the first control tick from its start
 //    on where the split reports an active sensor with F̂_int != 0; latency = that tick − the
 //    start; not detected within detection_timeout_s after its end: undetected.
-//  - push (every contact): max |p − p_d| during it and after it (until the next contact
+//  - push (a contact lasting >= push_min_duration_s; shorter ones are impacts): max
+//    |p − p_d| during it and after it (until the next contact
 //    starts or the run ends: the "after window"); recovery time = from the contact's end
 //    until |p − p_d| stays below recovery_threshold_m for the rest of the after window
 //    (inf when it never does); final offset = mean |p − p_d| over the last
-//    final_offset_window_s of the after window; displacement along the push = (p at
-//    end + displacement_window_s, or the next contact) − p at start) · mean force direction.
+//    final_offset_window_s of the after window; displacement along the push = change of
+//    p − p_d from its start to displacement_window_s after its end (or the next contact),
+//    along the mean force direction (p_d subtracted: a vehicle on a trajectory moves anyway).
+//  - bump: the same for another vehicle touching the ring (bumps.count, bumps.undetected).
 //  - tracking: max and RMS of |p − p_a| and |p − p_d| (true p) over all control ticks.
 //  - solver: split status counts, mean/max iterations over the ticks with an active
 //    sensor, solve time mean/p99 (wall clock: reported, never hashed or expected).
@@ -50,6 +53,7 @@ struct MetricsParams {
   double displacement_window_s = 1.0;   // displacement along a push: until end + this
   double final_offset_window_s = 1.0;   // final offset: mean over the last ... of the after window
   double rmse_from_s = 0.0;             // RMSEs accumulate from this time on
+  double push_min_duration_s = 0.5;     // a contact this long is a (continuous) push
 };
 
 // One contact of an avatar with a vehicle's ring (and its aftermath: a "push").
@@ -64,12 +68,13 @@ struct ContactRecord {
   bool detected = false;
   double t_detect_s = std::numeric_limits<double>::quiet_NaN();
   double latency_s = std::numeric_limits<double>::quiet_NaN();
-  double displacement_along_push_m = 0.0;
+  double displacement_along_push_m = 0.0;  // Δ(p − p_d) along direction_W
   double max_dev_during_m = 0.0;        // max |p − p_d| during the contact
   double max_dev_after_m = 0.0;         // ... after it, within the after window
   double recovery_s = 0.0;              // inf: not recovered within the after window
   double final_offset_m = 0.0;
   double after_window_s = 0.0;          // length of the after window
+  bool push = false;                    // lasted >= push_min_duration_s (else: an impact)
 };
 
 // Handle of a windowed statistic (add_window).

@@ -66,9 +66,12 @@ std::string index_path(const std::string& path, size_t i) { return path + "[" + 
 
 // ---- describing values ------------------------------------------------------------------------
 
+// Shortest text that reads back to the same double; integral values without ".0"
+// (5 rather than 5.0: a JSON integer read as a double prints as written).
 std::string fmt_number(double x) {
   if (std::isnan(x)) return "nan";
   if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  if (x == std::floor(x) && std::abs(x) < 1e15) return std::to_string(static_cast<long long>(x));
   return json(x).dump();
 }
 
@@ -456,6 +459,7 @@ MetricsParams read_metrics(Obj& o) {
   o.num("displacement_window_s", m.displacement_window_s, kNonNegative);
   o.num("final_offset_window_s", m.final_offset_window_s, kPositive);
   o.num("rmse_from_s", m.rmse_from_s, kNonNegative);
+  o.num("push_min_duration_s", m.push_min_duration_s, kNonNegative);
   o.done();
   return m;
 }
@@ -463,7 +467,8 @@ MetricsParams read_metrics(Obj& o) {
 json metrics_to_json(const MetricsParams& m) {
   return {{"recovery_threshold_m", m.recovery_threshold_m}, {"contact_merge_gap_s", m.contact_merge_gap_s},
           {"detection_timeout_s", m.detection_timeout_s},   {"displacement_window_s", m.displacement_window_s},
-          {"final_offset_window_s", m.final_offset_window_s}, {"rmse_from_s", m.rmse_from_s}};
+          {"final_offset_window_s", m.final_offset_window_s}, {"rmse_from_s", m.rmse_from_s},
+          {"push_min_duration_s", m.push_min_duration_s}};
 }
 
 void read_trajectory(Obj& o, TrajectorySpec& t) {

@@ -1,6 +1,7 @@
 #include "engine/world.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -10,6 +11,7 @@
 #include "engine/ring_contact_model.hpp"
 #include "engine/ring_sensor.hpp"
 #include "engine/rng.hpp"
+#include "engine/thread_pool.hpp"
 #include "engine/vehicle_plant.hpp"
 #include "vehicles/stack.hpp"
 #include "vehicles/state_estimator.hpp"
@@ -58,6 +60,11 @@ TruthWrench make_truth(const Mat3& R_WB, const Vec3& F_W, const Vec3& tau_B) {
   return w;
 }
 
+using Clock = std::chrono::steady_clock;
+int64_t ns_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(b - a).count();
+}
+
 // FNV-1a over raw bytes of doubles/integers
 struct Hasher {
   uint64_t h = 0xCBF29CE484222325ull;
@@ -84,6 +91,49 @@ struct Hasher {
   void add(const std::array<T, N>& a) {
     for (const auto& x : a) add(x);
   }
+};
+
+// The collision dispatcher of the World: processes the overlapping pairs in the order of
+// btDispatcherInfo::m_deterministicOverlappingPairs (sorted by the proxies' unique ids with
+// Bullet's own predicate and quickSort, so the order — and every result — is the same as
+// Bullet's sorted path), but with an index buffer that is kept between steps: Bullet's
+// btHashedOverlappingPairCache::processAllOverlappingPairs allocates that buffer anew on
+// every step that has any overlapping pair (a hand near a vehicle, two vehicles close),
+// which made the steady-state step allocate.
+struct PairIndex {  // Bullet's MyPairIndex (btOverlappingPairCache.cpp, not in its headers)
+  int m_orgIndex;
+  int m_uidA0;
+  int m_uidA1;
+};
+struct PairIndexOrder {  // Bullet's MyPairIndeSortPredicate, verbatim in effect
+  bool operator()(const PairIndex& a, const PairIndex& b) const {
+    return a.m_uidA0 > b.m_uidA0 || (a.m_uidA0 == b.m_uidA0 && a.m_uidA1 > b.m_uidA1);
+  }
+};
+
+class SortedPairDispatcher : public btCollisionDispatcher {
+ public:
+  explicit SortedPairDispatcher(btCollisionConfiguration* config) : btCollisionDispatcher(config) {
+    indices_.reserve(256);
+  }
+  void dispatchAllCollisionPairs(btOverlappingPairCache* pairs, const btDispatcherInfo& info, btDispatcher*) override {
+    // (overlapping pairs) => near callback on each, in sorted order (no allocation once the
+    // buffer has seen the largest number of pairs)
+    btBroadphasePairArray& pa = pairs->getOverlappingPairArray();
+    indices_.resize(pa.size());
+    for (int i = 0; i < indices_.size(); ++i) {
+      const btBroadphasePair& p = pa[i];
+      indices_[i].m_uidA0 = p.m_pProxy0 ? p.m_pProxy0->m_uniqueId : -1;
+      indices_[i].m_uidA1 = p.m_pProxy1 ? p.m_pProxy1->m_uniqueId : -1;
+      indices_[i].m_orgIndex = i;
+    }
+    indices_.quickSort(PairIndexOrder());
+    btNearCallback near = getNearCallback();
+    for (int i = 0; i < indices_.size(); ++i) (*near)(pa[indices_[i].m_orgIndex], *this, info);
+  }
+
+ private:
+  btAlignedObjectArray<PairIndex> indices_;
 };
 
 }  // namespace
@@ -126,6 +176,10 @@ std::string validate_world_def(const WorldDef& d) {
   if (d.reserve_vehicles < 0 || d.reserve_avatars < 0 || d.event_capacity < 0) {
     return "world.reserve_vehicles/reserve_avatars/event_capacity: must be >= 0";
   }
+  if (d.threads < 1 || d.threads > ThreadPool::kMaxThreads) {
+    return "world.threads: must be in [1, " + std::to_string(ThreadPool::kMaxThreads) + "] (got " +
+           std::to_string(d.threads) + ")";
+  }
   if (const std::string e = validate_wind_params(d.wind); !e.empty()) return "world." + e;
   return "";
 }
@@ -133,14 +187,26 @@ std::string validate_world_def(const WorldDef& d) {
 // ---- internals --------------------------------------------------------------------------
 
 struct World::Impl {
+  explicit Impl(int threads) : pool(threads) {}
+  ThreadPool pool;  // per-vehicle PostUpdate work (WorldDef::threads)
   btDefaultCollisionConfiguration config;
-  btCollisionDispatcher dispatcher{&config};
+  SortedPairDispatcher dispatcher{&config};  // sorted pairs without a per-step allocation
   btDbvtBroadphase broadphase;
   btSequentialImpulseConstraintSolver solver;
   btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
   std::unique_ptr<btBoxShape> ground_shape;
   std::unique_ptr<btRigidBody> ground;
 };
+
+// Profiling accumulators of one pool worker (own cache lines: no false sharing).
+struct alignas(64) World::WorkerProfile {
+  std::array<int64_t, kWorldStageCount> ns{};
+  StackStageTimes stack;
+};
+
+// Ring contacts buffered per vehicle and step (beyond it they are applied on the calling
+// thread, in the same order, so the result is the same).
+constexpr int kRingContactBuffer = 32;
 
 struct World::VehicleSlot {
   bool alive = false;
@@ -176,6 +242,13 @@ struct World::VehicleSlot {
   Vec3 F_contact_W = Vec3::Zero();  // all Bullet contacts
   Vec3 tau_contact_W = Vec3::Zero();  // about p0 in W
   RingLoad ring_load;
+  // ring contact forces (B) of this step, gathered from the manifolds on the calling
+  // thread, applied to the ring model in the parallel section in manifold order; when
+  // more arrive than fit, the buffer is flushed in order and the rest applied at once
+  std::array<Vec3, kRingContactBuffer> ring_F_B;
+  int n_ring_F = 0;
+  bool ring_eager = false;
+  uint32_t buttons_changed = 0;     // bit i: reading of sensor i + 1 changed this step
 
   // HIL button presses (add_button_override)
   struct ButtonOverride {
@@ -224,7 +297,8 @@ struct World::QueuedCommand {
 
 World::World(const WorldDef& def) : def_(def) {
   if (const std::string e = validate_world_def(def); !e.empty()) throw std::invalid_argument(e);
-  impl_ = std::make_unique<Impl>();
+  impl_ = std::make_unique<Impl>(def.threads);
+  worker_profiles_.resize(static_cast<size_t>(impl_->pool.size()));
   btDiscreteDynamicsWorld& w = impl_->world;
   w.setGravity(to_bt(def.gravity_W_mps2));
   btContactSolverInfo& info = w.getSolverInfo();
@@ -817,12 +891,38 @@ void World::apply_queued_commands() {
 // ---- step -------------------------------------------------------------------------------
 
 void World::step() {
+  profile_step_ = profile_every_ > 0 && steps_ % profile_every_ == 0;
+  const Clock::time_point t0 = profile_step_ ? Clock::now() : Clock::time_point{};
   pre_update();
+  const Clock::time_point t1 = profile_step_ ? Clock::now() : Clock::time_point{};
   // (forces applied above) => one Bullet step of exactly dt (maxSubSteps = 0)
   impl_->world.stepSimulation(def_.physics_dt_s, 0);
   ++steps_;
+  if (profile_step_) {
+    profile_[WorldStage::PreUpdate] += ns_between(t0, t1);
+    profile_[WorldStage::Physics] += ns_between(t1, Clock::now());
+  }
   post_update();
+  if (profile_every_ > 0) {
+    ++profile_.steps;
+    if (profile_step_) {
+      ++profile_.sampled_steps;
+      for (WorkerProfile& wp : worker_profiles_) {  // merge the workers' per-vehicle sums
+        for (int k = 0; k < kWorldStageCount; ++k) profile_.ns[k] += wp.ns[k];
+        profile_.stack.add(wp.stack);
+        wp = WorkerProfile{};
+      }
+    }
+  }
+  profile_step_ = false;
 }
+
+void World::set_profiling(int sample_every) {
+  profile_every_ = std::max(0, sample_every);
+  profile_ = WorldProfile{};
+}
+
+int World::threads() const { return impl_->pool.size(); }
 
 void World::step_for(double seconds) {
   if (!std::isfinite(seconds) || seconds <= 0.0) return;
@@ -873,6 +973,8 @@ void World::pre_update() {
     s.F_contact_W.setZero();
     s.tau_contact_W.setZero();
     s.ring_load = RingLoad{};
+    s.n_ring_F = 0;
+    s.ring_eager = false;
     s.snap.n_contacts = 0;
     s.snap.contacts_not_listed = 0;
     s.n_partners = 0;
@@ -1001,6 +1103,7 @@ void World::post_update() {
   // (Bullet state after the step, manifolds) => contacts, ring, truth, sensors, stacks
   const double t = time_s();
   const double dt = def_.physics_dt_s;
+  const Clock::time_point t_contacts = profile_step_ ? Clock::now() : Clock::time_point{};
 
   for (auto& ap : avatars_) {
     if (!ap->alive) continue;
@@ -1053,7 +1156,19 @@ void World::post_update() {
           s.F_contact_W += F;
           s.tau_contact_W += tau_W;
           const bool on_ring = s.plant->is_ring_child(child);
-          if (on_ring) s.ring_model->add_contact(s.R0.transpose() * F, s.ring_load);
+          if (on_ring) {
+            const Vec3 F_B = s.R0.transpose() * F;
+            if (!s.ring_eager && s.n_ring_F == kRingContactBuffer) {
+              for (int q = 0; q < s.n_ring_F; ++q) s.ring_model->add_contact(s.ring_F_B[q], s.ring_load);
+              s.n_ring_F = 0;
+              s.ring_eager = true;
+            }
+            if (s.ring_eager) {
+              s.ring_model->add_contact(F_B, s.ring_load);
+            } else {
+              s.ring_F_B[s.n_ring_F++] = F_B;
+            }
+          }
           if (other.kind == ContactPartnerKind::Avatar) {
             s.F_int_W += F;
             s.tau_int_B += s.R0.transpose() * tau_W;
@@ -1084,76 +1199,31 @@ void World::post_update() {
     }
   }
 
-  // 2. vehicles: truth, ring, sensors, stack
-  const Vec3 g_W = def_.gravity_W_mps2;
+  // 2. vehicles (parallel, static partition by slot): truth, ring, sensors, stack
+  const Clock::time_point t_vehicles = profile_step_ ? Clock::now() : Clock::time_point{};
+  if (profile_step_) profile_[WorldStage::Contacts] += ns_between(t_contacts, t_vehicles);
+  impl_->pool.run(static_cast<int>(vehicles_.size()), &World::post_update_vehicles, this);
+  const Clock::time_point t_events = profile_step_ ? Clock::now() : Clock::time_point{};
+  if (profile_step_) profile_[WorldStage::Vehicles] += ns_between(t_vehicles, t_events);
+
+  // 2b. vehicle events, in slot order (as if the vehicles had been stepped one by one):
+  // button changes, then contacts began, then contacts ended
   for (size_t vi = 0; vi < vehicles_.size(); ++vi) {
     VehicleSlot& s = *vehicles_[vi];
     if (!s.alive) continue;
     VehicleSnapshot& sn = s.snap;
-    const VehiclePlant& plant = *s.plant;
-    const VehicleParams& P = s.plant_params;
-    const VehicleParams& N = s.def.nominal;
-
-    // true state after the step
-    sn.t_s = t;
-    sn.p_W_m = plant.p_W_m();
-    sn.R_WB = plant.R_WB();
-    sn.v_W_mps = plant.v_W_mps();
-    sn.omega_B_radps = sn.R_WB.transpose() * plant.omega_W_radps();
-    sn.rotor_speed_radps = plant.rotor_speed_radps();
-    sn.thrust_applied_N = s.rotor.thrust_N;
-    sn.torque_applied_B_Nm = s.rotor.torque_B_Nm;
-
-    // ground truth from the forces of the step (pre-step pose, see world.hpp)
-    const Vec3 F_phys_W = s.F_known_W + s.F_contact_W;
-    const Vec3 tau_phys_B = s.tau_known_B + s.R0.transpose() * s.tau_contact_W;
-    const Vec3 thrust_W = s.R0.col(2) * s.rotor.thrust_N;
-    const Vec3 a_W = g_W + (thrust_W + F_phys_W) / P.mass_kg;
-    const Vec3 w0_B = s.R0.transpose() * s.w0_W;
-    const Mat3 I_t = inertia_of(P);
-    const Mat3 I_n = inertia_of(N);
-    const Vec3 wdot_B = I_t.inverse() * (s.rotor.torque_B_Nm + tau_phys_B - w0_B.cross(I_t * w0_B));
-    sn.a_W_mps2 = a_W;
-    sn.omega_dot_B_radps2 = wdot_B;
-    const Vec3 F_ext_W = N.mass_kg * a_W + N.mass_kg * N.gravity_mps2 * Vec3::UnitZ() - thrust_W;
-    const Vec3 tau_ext_B = I_n * wdot_B + w0_B.cross(I_n * w0_B) - s.rotor.torque_B_Nm;
-    sn.ext_true = make_truth(s.R0, F_ext_W, tau_ext_B);
-    sn.int_true = make_truth(s.R0, s.F_int_W, s.tau_int_B);
-    sn.dis_true = make_truth(s.R0, F_ext_W - s.F_int_W, tau_ext_B - s.tau_int_B);
-    sn.phys_true = make_truth(s.R0, F_phys_W, tau_phys_B);
-
-    // ring: true pressing forces → readings
-    for (int i = 0; i < kMaxSensors; ++i) sn.ring_force_N[i] = i < sn.n_sensors ? s.ring_load.f_N[i] : 0.0;
-    sn.ring_unsupported_B_N = s.ring_load.unsupported_B_N;
-    s.ring_sensor->update(t, sn.ring_force_N);
-    const auto& sensed = s.ring_sensor->readings();
-    std::array<SensorReading, kMaxSensors> readings = sensed;
-    for (const VehicleSlot::ButtonOverride& o : s.button_overrides) {  // HIL presses
-      if (!(t >= o.from_s && t < o.to_s)) continue;
-      for (int i = 0; i < sn.n_sensors; ++i) {
-        if (!(o.mask >> i & 1u)) continue;
-        const SensorParams& sp = s.plant_params.ring.sensors[i];
-        const int max_level = sp.kind == SensorKind::ForceSensor ? (1 << sp.bits) - 1 : 1;
-        readings[i].active = true;
-        readings[i].level = static_cast<uint8_t>(std::clamp<int>(o.level, 1, max_level));
-      }
-    }
     for (int i = 0; i < sn.n_sensors; ++i) {
-      if (readings[i].active != sn.ring_reading[i].active || readings[i].level != sn.ring_reading[i].level) {
-        WorldEvent e;
-        e.kind = WorldEventKind::ButtonChanged;
-        e.t_s = t;
-        e.step = steps_;
-        e.vehicle = sn.id;
-        e.sensor = i + 1;
-        e.active = readings[i].active;
-        e.level = readings[i].level;
-        push_event(e);
-      }
-      sn.ring_reading[i] = readings[i];
+      if (!(s.buttons_changed >> i & 1u)) continue;
+      WorldEvent e;
+      e.kind = WorldEventKind::ButtonChanged;
+      e.t_s = t;
+      e.step = steps_;
+      e.vehicle = sn.id;
+      e.sensor = i + 1;
+      e.active = sn.ring_reading[i].active;
+      e.level = sn.ring_reading[i].level;
+      push_event(e);
     }
-
-    // contact began/ended
     for (int p = 0; p < s.n_partners; ++p) {
       bool before = false;
       for (int q = 0; q < s.n_partners_prev; ++q) before = before || s.partners_prev[q] == s.partners[p];
@@ -1182,51 +1252,6 @@ void World::post_update() {
     }
     s.partners_prev = s.partners;
     s.n_partners_prev = s.n_partners;
-
-    // sensors: (truth) => samples => state estimate
-    if (s.imu) {
-      ImuSample imu;
-      // the IMU model adds g_imu e3; give it a_W − g_W − g_imu e3 so that it measures the
-      // specific force R_WBᵀ (a_W − g_W) for any world gravity
-      const Vec3 a_for_imu = a_W - g_W - s.imu->params().gravity_mps2 * Vec3::UnitZ();
-      if (s.imu->step(t, sn.omega_B_radps, a_for_imu, sn.R_WB, imu)) s.estimator->on_imu(imu);
-    }
-    if (s.mocap) {
-      s.mocap->step(t, sn.p_W_m, sn.R_WB);
-      for (const PoseSample& ps : s.mocap->delivered()) s.estimator->on_pose(ps);
-    }
-    if (!s.mocap) {
-      StateEstimate truth;
-      truth.t_s = t;
-      truth.p_W_m = sn.p_W_m;
-      truth.v_W_mps = sn.v_W_mps;
-      truth.R_WB = sn.R_WB;
-      truth.omega_B_radps = sn.omega_B_radps;
-      truth.accel_W_mps2 = a_W;
-      truth.pose_valid = true;
-      s.estimator->on_truth(truth);
-    }
-
-    // control tick: (measurement) => stack => command for the motors
-    sn.control_tick = ((steps_ - s.first_step) % s.steps_per_tick) == 0;
-    if (sn.control_tick) {
-      Measurement& m = sn.measurement;
-      write_state(s.estimator->estimate(t), m);
-      m.n_sensors = sn.n_sensors;
-      for (int i = 0; i < kMaxSensors; ++i) m.ring[i] = i < sn.n_sensors ? sn.ring_reading[i] : SensorReading{};
-      m.applied.valid = true;
-      m.applied.thrust_N = s.rotor.thrust_N;
-      m.applied.torque_B_Nm = s.rotor.torque_B_Nm;
-      if (s.stack) {
-        sn.command = s.stack->step(m, s.control_dt_s);
-        sn.telemetry = s.stack->telemetry();
-      } else {
-        sn.command = Command{};
-        sn.command.rotor_speed_radps = s.manual_cmd;
-        sn.command.motors_enabled = s.manual_enabled;
-      }
-    }
-    sn.armed = s.armed;
   }
 
   // 3. avatars: contacts, snapshots, events
@@ -1266,6 +1291,146 @@ void World::post_update() {
     sn.grip_force_W_N = av.grip_force_on_vehicle_W_N();
     sn.body_yaw_rad = av.body_yaw_rad();
   }
+  if (profile_step_) profile_[WorldStage::Events] += ns_between(t_events, Clock::now());
+}
+
+void World::post_update_vehicles(void* world, int begin, int end, int worker) {
+  // (slots [begin, end)) => their truth, ring readings, estimates, stack commands
+  World& w = *static_cast<World*>(world);
+  WorkerProfile* prof = w.profile_step_ ? &w.worker_profiles_[static_cast<size_t>(worker)] : nullptr;
+  const double t = w.time_s();
+  for (int vi = begin; vi < end; ++vi) {
+    VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
+    if (s.alive) w.post_update_vehicle(s, t, prof);
+  }
+}
+
+void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
+  // (Bullet state after the step, this vehicle's buffered ring contacts) => its snapshot,
+  // readings (changes flagged in buttons_changed), estimate, stack command. Touches this
+  // vehicle's slot only (runs concurrently with other vehicles; reads Bullet, never writes).
+  Clock::time_point t0 = prof ? Clock::now() : Clock::time_point{};
+  auto mark = [&](WorldStage stage) {
+    if (!prof) return;
+    const Clock::time_point t1 = Clock::now();
+    prof->ns[static_cast<int>(stage)] += ns_between(t0, t1);
+    t0 = t1;
+  };
+  const Vec3 g_W = def_.gravity_W_mps2;
+  VehicleSnapshot& sn = s.snap;
+  const VehiclePlant& plant = *s.plant;
+  const VehicleParams& P = s.plant_params;
+  const VehicleParams& N = s.def.nominal;
+
+  // true state after the step
+  sn.t_s = t;
+  sn.p_W_m = plant.p_W_m();
+  sn.R_WB = plant.R_WB();
+  sn.v_W_mps = plant.v_W_mps();
+  sn.omega_B_radps = sn.R_WB.transpose() * plant.omega_W_radps();
+  sn.rotor_speed_radps = plant.rotor_speed_radps();
+  sn.thrust_applied_N = s.rotor.thrust_N;
+  sn.torque_applied_B_Nm = s.rotor.torque_B_Nm;
+
+  // ground truth from the forces of the step (pre-step pose, see world.hpp)
+  const Vec3 F_phys_W = s.F_known_W + s.F_contact_W;
+  const Vec3 tau_phys_B = s.tau_known_B + s.R0.transpose() * s.tau_contact_W;
+  const Vec3 thrust_W = s.R0.col(2) * s.rotor.thrust_N;
+  const Vec3 a_W = g_W + (thrust_W + F_phys_W) / P.mass_kg;
+  const Vec3 w0_B = s.R0.transpose() * s.w0_W;
+  const Mat3 I_t = inertia_of(P);
+  const Mat3 I_n = inertia_of(N);
+  const Vec3 wdot_B = I_t.inverse() * (s.rotor.torque_B_Nm + tau_phys_B - w0_B.cross(I_t * w0_B));
+  sn.a_W_mps2 = a_W;
+  sn.omega_dot_B_radps2 = wdot_B;
+  const Vec3 F_ext_W = N.mass_kg * a_W + N.mass_kg * N.gravity_mps2 * Vec3::UnitZ() - thrust_W;
+  const Vec3 tau_ext_B = I_n * wdot_B + w0_B.cross(I_n * w0_B) - s.rotor.torque_B_Nm;
+  sn.ext_true = make_truth(s.R0, F_ext_W, tau_ext_B);
+  sn.int_true = make_truth(s.R0, s.F_int_W, s.tau_int_B);
+  sn.dis_true = make_truth(s.R0, F_ext_W - s.F_int_W, tau_ext_B - s.tau_int_B);
+  sn.phys_true = make_truth(s.R0, F_phys_W, tau_phys_B);
+  mark(WorldStage::Truth);
+
+  // ring: the step's ring contacts (in manifold order) → true pressing forces → readings
+  for (int k = 0; k < s.n_ring_F; ++k) s.ring_model->add_contact(s.ring_F_B[k], s.ring_load);
+  for (int i = 0; i < kMaxSensors; ++i) sn.ring_force_N[i] = i < sn.n_sensors ? s.ring_load.f_N[i] : 0.0;
+  sn.ring_unsupported_B_N = s.ring_load.unsupported_B_N;
+  s.ring_sensor->update(t, sn.ring_force_N);
+  const auto& sensed = s.ring_sensor->readings();
+  std::array<SensorReading, kMaxSensors> readings = sensed;
+  for (const VehicleSlot::ButtonOverride& o : s.button_overrides) {  // HIL presses
+    if (!(t >= o.from_s && t < o.to_s)) continue;
+    for (int i = 0; i < sn.n_sensors; ++i) {
+      if (!(o.mask >> i & 1u)) continue;
+      const SensorParams& sp = s.plant_params.ring.sensors[i];
+      const int max_level = sp.kind == SensorKind::ForceSensor ? (1 << sp.bits) - 1 : 1;
+      readings[i].active = true;
+      readings[i].level = static_cast<uint8_t>(std::clamp<int>(o.level, 1, max_level));
+    }
+  }
+  s.buttons_changed = 0;
+  for (int i = 0; i < sn.n_sensors; ++i) {
+    if (readings[i].active != sn.ring_reading[i].active || readings[i].level != sn.ring_reading[i].level) {
+      s.buttons_changed |= 1u << i;  // the event is emitted after the fan-out, in slot order
+    }
+    sn.ring_reading[i] = readings[i];
+  }
+  mark(WorldStage::Ring);
+
+  // sensors: (truth) => samples => state estimate
+  if (s.imu) {
+    ImuSample imu;
+    // the IMU model adds g_imu e3; give it a_W − g_W − g_imu e3 so that it measures the
+    // specific force R_WBᵀ (a_W − g_W) for any world gravity
+    const Vec3 a_for_imu = a_W - g_W - s.imu->params().gravity_mps2 * Vec3::UnitZ();
+    const bool sampled = s.imu->step(t, sn.omega_B_radps, a_for_imu, sn.R_WB, imu);
+    mark(WorldStage::Sensors);
+    if (sampled) s.estimator->on_imu(imu);
+    mark(WorldStage::Estimator);
+  }
+  if (s.mocap) {
+    s.mocap->step(t, sn.p_W_m, sn.R_WB);
+    mark(WorldStage::Sensors);
+    for (const PoseSample& ps : s.mocap->delivered()) s.estimator->on_pose(ps);
+    mark(WorldStage::Estimator);
+  }
+  if (!s.mocap) {
+    StateEstimate truth;
+    truth.t_s = t;
+    truth.p_W_m = sn.p_W_m;
+    truth.v_W_mps = sn.v_W_mps;
+    truth.R_WB = sn.R_WB;
+    truth.omega_B_radps = sn.omega_B_radps;
+    truth.accel_W_mps2 = a_W;
+    truth.pose_valid = true;
+    s.estimator->on_truth(truth);
+    mark(WorldStage::Estimator);
+  }
+
+  // control tick: (measurement) => stack => command for the motors
+  sn.control_tick = ((steps_ - s.first_step) % s.steps_per_tick) == 0;
+  if (sn.control_tick) {
+    Measurement& m = sn.measurement;
+    write_state(s.estimator->estimate(t), m);
+    m.n_sensors = sn.n_sensors;
+    for (int i = 0; i < kMaxSensors; ++i) m.ring[i] = i < sn.n_sensors ? sn.ring_reading[i] : SensorReading{};
+    m.applied.valid = true;
+    m.applied.thrust_N = s.rotor.thrust_N;
+    m.applied.torque_B_Nm = s.rotor.torque_B_Nm;
+    mark(WorldStage::Estimator);
+    if (s.stack) {
+      if (prof) s.stack->set_stage_times(&prof->stack);
+      sn.command = s.stack->step(m, s.control_dt_s);
+      if (prof) s.stack->set_stage_times(nullptr);
+      sn.telemetry = s.stack->telemetry();
+    } else {
+      sn.command = Command{};
+      sn.command.rotor_speed_radps = s.manual_cmd;
+      sn.command.motors_enabled = s.manual_enabled;
+    }
+    mark(WorldStage::Stack);
+  }
+  sn.armed = s.armed;
 }
 
 // ---- reading ----------------------------------------------------------------------------

@@ -28,7 +28,11 @@
 //   the CoM in B), with the list of contact points;  Λ_dis_true = Λ_ext_true − Λ_int_true.
 //
 // Lifetime and threads: not thread-safe; one thread owns a World (the server steps it on
-// its physics thread and forwards its clients' commands there). Ids are small values;
+// its physics thread and forwards its clients' commands there). Inside step(), with
+// WorldDef::threads > 1, the per-vehicle part of PostUpdate (ring model, truth, sensors,
+// estimator, stack) fans out to the World's own thread pool after the calling thread has
+// read Bullet's manifolds into per-vehicle buffers; events are emitted afterwards in slot
+// order, so every output is the same for any thread count. Ids are small values;
 // a removed object's id is stale and rejected. References returned by vehicle()/avatar()
 // stay valid until that object is removed and are updated in place by step().
 // Determinism: the same defs, calls and seed give bit-identical results (fixed iteration
@@ -37,6 +41,8 @@
 // deterministic output (not StackTelemetry::split_solve_time_us, which is wall-clock).
 // Allocation: step() allocates nothing in steady state (fixed capacities, reserved
 // vectors); add_*/remove_*/act/set_* may allocate.
+// Profiling: set_profiling(K) times every K-th step stage by stage (engine/world_profile.hpp);
+// wall-clock only, never part of state_hash() or any other output.
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -47,6 +53,7 @@
 
 #include "engine/avatar.hpp"
 #include "engine/world_def.hpp"
+#include "engine/world_profile.hpp"
 #include "vehicles/command.hpp"
 #include "vehicles/linalg.hpp"
 #include "vehicles/measurement.hpp"
@@ -259,6 +266,13 @@ class World {
   // FNV-1a over every deterministic output of all vehicles and avatars, in slot order.
   uint64_t state_hash() const;
 
+  // ---- profiling (wall clock; never part of any output) ----
+  // Times every `sample_every`-th step stage by stage (0: off, the default) and resets
+  // the profile. Cheap when off (one branch per stage).
+  void set_profiling(int sample_every);
+  const WorldProfile& profile() const { return profile_; }
+  int threads() const;  // the pool's size (WorldDef::threads)
+
  private:
   struct Impl;
   struct VehicleSlot;
@@ -273,6 +287,10 @@ class World {
   void apply_queued_commands();
   void pre_update();
   void post_update();
+  struct WorkerProfile;
+  // the per-vehicle part of PostUpdate for slots [begin, end) (runs on pool worker `worker`)
+  static void post_update_vehicles(void* world, int begin, int end, int worker);
+  void post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof);
 
   WorldDef def_;
   std::unique_ptr<Impl> impl_;  // Bullet objects
@@ -284,6 +302,11 @@ class World {
   int64_t steps_ = 0;
   int n_vehicles_ = 0;
   int n_avatars_ = 0;
+  // profiling (set_profiling)
+  int profile_every_ = 0;
+  bool profile_step_ = false;   // the current step is timed
+  WorldProfile profile_;
+  std::vector<WorkerProfile> worker_profiles_;  // one per pool worker (merged after a step)
 };
 
 }  // namespace phui

@@ -1,7 +1,7 @@
 #pragma once
 // Definition structs of the simulated world (Box2D style): default-initialised, every
 // default documented, validated once when the object is created (World::add_*).
-//   WorldDef    — the Bullet world (step, gravity, ground, seed, capacities)
+//   WorldDef    — the Bullet world (step, gravity, ground, seed, capacities, threads)
 //   VehicleDef  — one ring-equipped quadrotor: nominal params (what its stack believes),
 //                 plant params (the true rigid body), pose, trajectory, sensors, plant
 //                 options (rotor drag, ground effect, collision geometry)
@@ -62,6 +62,11 @@ struct WorldDef {
   int reserve_avatars = 8;                            // objects are allowed (add_* allocates)
   int event_capacity = 1 << 16;                       // undrained events beyond this are
                                                       // dropped (and counted)
+  // Threads for the per-vehicle work of a step (ring model, ground truth, sensors,
+  // estimator, stack) — engine/thread_pool.hpp; the Bullet step and everything that reads
+  // Bullet's contacts stay on the calling thread. Results are bit-identical for any count
+  // (static partition by vehicle slot, disjoint per-vehicle data). 1: no thread is started.
+  int threads = 1;
 };
 
 // ---- vehicle ---------------------------------------------------------------------------
@@ -151,7 +156,13 @@ struct AvatarDef {
   std::string name = "human";
   double hand_radius_m = 0.04;     // a fist
   double hand_mass_kg = 0.5;       // effective mass of hand + forearm at the contact
-  double hand_friction = 0.6;      // skin on plastic
+  // Coulomb friction of the hand (combined with the vehicle's 1.0 by product). Low on
+  // purpose: a following hand is tied to the ring point through the arm target, which makes
+  // it far stiffer tangentially than a real wrist; with μ >= 0.2 the friction couples the
+  // ring's roll wobble into the push (measured at μ = 0.2: the contact force fluctuates 25 %
+  // more, the vertical force 60 % more; at 0.6 the hand loses the ring), with μ <= 0.1 the
+  // push is within 5 % of a frictionless one (docs/ring-model.md).
+  double hand_friction = 0.1;
   // compliant contact of the hand (skin and flesh): Bullet soft contact, series with the
   // (rigid) ring; a rigid hand would turn every touch into a one-step impulse spike
   double contact_stiffness_Npm = 5000.0;

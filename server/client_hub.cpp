@@ -102,7 +102,12 @@ bool ClientHub::send_control(Session& s, const std::string& text) {
   }
   s.link->send_text(text);
   stats_.bytes_sent += text.size();
+  note_buffered(s);
   return true;
+}
+
+void ClientHub::note_buffered(const Session& s) {
+  stats_.max_buffered_bytes = std::max(stats_.max_buffered_bytes, s.link->buffered_bytes());
 }
 
 bool ClientHub::send_control_binary(Session& s, const std::string& bytes) {
@@ -115,6 +120,7 @@ bool ClientHub::send_control_binary(Session& s, const std::string& bytes) {
   }
   s.link->send_binary(bytes);
   stats_.bytes_sent += bytes.size();
+  note_buffered(s);
   return true;
 }
 
@@ -126,6 +132,7 @@ void ClientHub::send_telemetry(Session& s, const std::string& frame, bool binary
   if (binary) s.link->send_binary(frame);
   else s.link->send_text(frame);
   stats_.bytes_sent += frame.size();
+  note_buffered(s);
 }
 
 void ClientHub::send_error(Session& s, const nlohmann::json* id, const std::string& op, ErrorCode code,
@@ -209,13 +216,25 @@ void ClientHub::pump(double now_s) {
   }
 }
 
+double ClientHub::phase_offset_s(uint64_t session, const std::string& channel, double rate_Hz) const {
+  // Subscriptions made at the same moment would all fall due on the same snapshots and
+  // be sent in one burst; spreading their phases over the snapshots of one period keeps
+  // every pump short (lower latency for all). Deterministic per (session, channel);
+  // at most 0.1 s, so the first frame is never long in coming.
+  const double snap_period = 1.0 / description_->telemetry_rate_Hz;
+  const auto slots = static_cast<uint64_t>(
+      std::clamp(std::floor(1.0 / (rate_Hz * snap_period) + 1e-9), 1.0, std::floor(0.1 / snap_period) + 1.0));
+  const uint64_t h = std::hash<std::string>{}(channel) ^ (session * 0x9E3779B97F4A7C15ull);
+  return static_cast<double>(h % slots) * snap_period;
+}
+
 void ClientHub::deliver_telemetry(Session& s, const Snapshot& snap) {
   bool any = false;
   for (auto& [channel, sub] : s.subs) {
     if (channel == "events") continue;
     if (sub.epoch != snap.epoch) {  // new subscription, reset or scenario load: time restarts
       sub.epoch = snap.epoch;
-      sub.next_due_s = snap.t_s;
+      sub.next_due_s = snap.t_s + phase_offset_s(s.id, channel, sub.rate_Hz);
       sub.last_seq = 0;
     }
     if (snap.seq == sub.last_seq || snap.t_s + kDueEpsilon_s < sub.next_due_s) continue;
@@ -225,18 +244,17 @@ void ClientHub::deliver_telemetry(Session& s, const Snapshot& snap) {
       ++stats_.telemetry_dropped;
       continue;
     }
-    const std::string* payload = nullptr;
-    if (channel == "world") {
-      payload = &snap.world_json();
-    } else {
-      const int i = snap.find_vehicle(channel.substr(8));
-      if (i < 0) continue;  // not in this snapshot (being added/removed)
-      payload = &snap.vehicle_json(static_cast<std::size_t>(i));
+    int vehicle = -1;
+    if (channel != "world") {
+      vehicle = snap.find_vehicle(channel.substr(8));
+      if (vehicle < 0) continue;  // not in this snapshot (being added/removed)
     }
+    const auto i = static_cast<std::size_t>(vehicle);
     if (s.protocol == Protocol::Native) {
-      send_telemetry(s, native_telemetry(channel, snap, *payload), false);
+      send_telemetry(s, vehicle < 0 ? snap.world_message() : snap.vehicle_message(i), false);
     } else {
-      send_telemetry(s, foxglove_message(sub.foxglove_id, snap.t_s, *payload), true);
+      const std::string& payload = vehicle < 0 ? snap.world_json() : snap.vehicle_json(i);
+      send_telemetry(s, foxglove_message(sub.foxglove_id, snap.t_s, payload), true);
     }
     any = true;
     ++sub.sent;

@@ -47,6 +47,7 @@ struct HubStats {
   uint64_t events_sent = 0;
   uint64_t disconnected_slow = 0;  // closed for exceeding the control budget
   uint64_t bytes_sent = 0;
+  std::size_t max_buffered_bytes = 0;  // the most any client had queued (after a send)
 };
 
 class ClientHub {
@@ -86,6 +87,7 @@ class ClientHub {
   bool send_control_binary(Session& s, const std::string& bytes);
   bool telemetry_room(const Session& s) const;
   void send_telemetry(Session& s, const std::string& frame, bool binary);
+  void note_buffered(const Session& s);
   void send_error(Session& s, const nlohmann::json* id, const std::string& op, ErrorCode code,
                   const std::string& message);
 
@@ -98,6 +100,7 @@ class ClientHub {
 
   // ---- pump parts ----
   void deliver_telemetry(Session& s, const Snapshot& snap);
+  double phase_offset_s(uint64_t session, const std::string& channel, double rate_Hz) const;
   void deliver_events(Session& s, uint64_t log_next, double now_s);
   void on_description_changed(const WorldDescription& d);
 
@@ -106,8 +109,6 @@ class ClientHub {
   void native_binary(Session& s);
   nlohmann::json native_request(Session& s, const std::string& op, const nlohmann::json& req,
                                 const nlohmann::json& id);
-  std::string native_telemetry(const std::string& channel, const Snapshot& snap,
-                               const std::string& payload) const;
   void native_events(Session& s, const std::vector<std::shared_ptr<const Event>>& events,
                      uint64_t dropped);
   void native_description_changed(Session& s, const WorldDescription& d);

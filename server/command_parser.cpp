@@ -87,7 +87,7 @@ void parse_push_fields(const JsonFields& f, const WorldDescription& world, Avata
   }
   c.force_N = f.number("force_N", Range::left_open(0.0, L::kMaxPushForce_N));
   c.duration_s = f.number("duration_s", Range::left_open(0.0, L::kMaxPushDuration_s));
-  c.follow = f.opt_boolean("follow").value_or(false);
+  c.follow = f.opt_boolean("follow").value_or(true);  // keep pressing while the vehicle yields
 }
 
 AvatarActCommand parse_push(const JsonFields& f, const WorldDescription& world) {
@@ -120,6 +120,8 @@ ControlCommand parse_avatar(const JsonFields& f, const WorldDescription& world) 
     f.reject_unknown({"avatar", "action", "home_W_m", "body_W_m"});
     AvatarSpawnCommand c;
     c.avatar = f.name("avatar");
+    if (c.avatar.rfind("op-", 0) == 0)
+      f.fail(ErrorCode::InvalidField, "avatar", "names starting with \"op-\" are reserved for the operator's hands");
     if (world.find_avatar(c.avatar))
       f.fail(ErrorCode::AlreadyExists, "avatar", "an avatar \"" + c.avatar + "\" already exists");
     if (static_cast<int>(world.avatars.size()) >= L::kMaxAvatars)
@@ -241,6 +243,7 @@ DisturbanceCommand parse_disturbance(const JsonFields& f, const WorldDescription
   const std::string kind = f.choice("kind", {"wind", "force", "weight", "clear"});
   if (kind == "wind") {
     f.reject_unknown({"kind", "vehicle", "mean_W_mps", "turbulence_mps"});
+    require_feature(world.features.wind, "disturbance.wind");
     c.kind = DisturbanceKind::Wind;
     if (f.has("vehicle")) c.vehicle = require_vehicle(f, "vehicle", world).name;
     c.wind_mean_W_mps = f.vec3("mean_W_mps", L::kMaxWind_mps);

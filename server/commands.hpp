@@ -31,7 +31,7 @@ struct AvatarActCommand {
   double force_N = 2.0;
   double duration_s = 1.0;
   double speed_mps = 1.0;              // Impact
-  bool follow = false;
+  bool follow = true;  // keep pressing the same ring point while the vehicle yields
 };
 
 struct AvatarSpawnCommand {

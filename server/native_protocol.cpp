@@ -264,18 +264,6 @@ json ClientHub::native_request(Session& s, const std::string& op, const json& re
   throw ProtocolError(ErrorCode::UnknownOp, "op: unknown op \"" + op + "\"");
 }
 
-std::string ClientHub::native_telemetry(const std::string& channel, const Snapshot& snap,
-                                        const std::string& payload) const {
-  std::string out;
-  out.reserve(payload.size() + 96);
-  JsonWriter w(out);
-  w.begin_object().field("op", "telemetry").field("channel", channel);
-  w.field("seq", static_cast<unsigned long long>(snap.seq)).field("t_s", snap.t_s);
-  w.key("data").raw(payload);
-  w.end_object();
-  return out;
-}
-
 void ClientHub::native_events(Session& s, const std::vector<std::shared_ptr<const Event>>& events,
                               uint64_t dropped) {
   std::string out;

@@ -21,6 +21,19 @@ const std::string& Snapshot::world_json() const {
   return l.text;
 }
 
+const std::string& Snapshot::world_message() const {
+  Lazy& l = cache_[0];
+  std::call_once(l.once_message, [&] { l.message = encode_native_telemetry("world", seq, t_s, world_json()); });
+  return l.message;
+}
+
+const std::string& Snapshot::vehicle_message(std::size_t i) const {
+  Lazy& l = cache_[1 + i];
+  std::call_once(l.once_message,
+                 [&] { l.message = encode_native_telemetry("vehicle/" + vehicles[i].name, seq, t_s, vehicle_json(i)); });
+  return l.message;
+}
+
 const std::string& Snapshot::vehicle_json(std::size_t i) const {
   assert(cache_ && i < vehicles.size());
   Lazy& l = cache_[1 + i];

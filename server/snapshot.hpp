@@ -43,7 +43,8 @@ struct AvatarFrame {
   std::string name;
   Vec3 hand_p_W_m = Vec3::Zero();
   Vec3 body_p_W_m = Vec3::Zero();
-  std::string action;    // "idle", "push", ...
+  std::string action;    // the current (or last) action: "idle", "push_sensor", ...
+  std::string phase;     // "idle", "reach", "press", ...
   std::string target;    // vehicle acted on ("" if none)
   bool in_contact = false;
 };
@@ -82,11 +83,15 @@ class Snapshot {
   // message payload). Thread-safe; encoded on first use. Requires seal().
   const std::string& world_json() const;
   const std::string& vehicle_json(std::size_t i) const;
+  // The complete native `telemetry` message of channel "world" / "vehicle/<name>" (the
+  // same for every native client, so built once).
+  const std::string& world_message() const;
+  const std::string& vehicle_message(std::size_t i) const;
 
  private:
   struct Lazy {
-    std::once_flag once;
-    std::string text;
+    std::once_flag once, once_message;
+    std::string text, message;
   };
   std::unique_ptr<Lazy[]> cache_;  // [0] world, [1 + i] vehicle i
 };

@@ -42,6 +42,17 @@ std::string flag_names_json(uint32_t flags) {
   return out;
 }
 
+std::string encode_native_telemetry(const std::string& channel, uint64_t seq, double t_s, const std::string& payload) {
+  std::string out;
+  out.reserve(payload.size() + 96);
+  JsonWriter w(out);
+  w.begin_object().field("op", "telemetry").field("channel", channel);
+  w.field("seq", static_cast<unsigned long long>(seq)).field("t_s", t_s);
+  w.key("data").raw(payload);
+  w.end_object();
+  return out;
+}
+
 std::string encode_world_frame(const Snapshot& s) {
   std::string out;
   out.reserve(256 + 256 * s.vehicles.size() + 160 * s.avatars.size());
@@ -73,7 +84,8 @@ std::string encode_world_frame(const Snapshot& s) {
   for (const auto& a : s.avatars) {
     w.begin_object();
     w.field("name", a.name).field("hand_p_W_m", a.hand_p_W_m).field("body_p_W_m", a.body_p_W_m);
-    w.field("action", a.action).field("target", a.target).field("in_contact", a.in_contact);
+    w.field("action", a.action).field("phase", a.phase).field("target", a.target);
+    w.field("in_contact", a.in_contact);
     w.end_object();
   }
   w.end_array();

@@ -14,6 +14,10 @@ std::string encode_world_frame(const Snapshot& s);
 // One vehicle: measurement (what the stack saw), the StackTelemetry and ground truth.
 std::string encode_vehicle_frame(const VehicleFrame& v, double t_s);
 
+// The native protocol's telemetry message: {"op":"telemetry","channel":...,"seq":...,
+// "t_s":...,"data":<payload>} (server/schema/telemetry.json).
+std::string encode_native_telemetry(const std::string& channel, uint64_t seq, double t_s, const std::string& payload);
+
 // Names of the set bits of StackTelemetry::flags ("bad_measurement", ...).
 std::string flag_names_json(uint32_t flags);
 

@@ -55,7 +55,8 @@ nlohmann::json to_json(const WorldDescription& d) {
             {"record", d.features.record},
             {"spawn_vehicle", d.features.spawn_vehicle},
             {"avatars", d.features.avatars},
-            {"disturbances", d.features.disturbances}}},
+            {"disturbances", d.features.disturbances},
+            {"wind", d.features.wind}}},
           {"vehicles", vehicles},
           {"avatars", avatars}};
 }

@@ -30,6 +30,7 @@ struct ServiceFeatures {
   bool spawn_vehicle = true;
   bool avatars = true;
   bool disturbances = true;
+  bool wind = false;  // live wind changes (disturbance kind "wind")
 };
 
 struct WorldDescription {

@@ -105,8 +105,8 @@ struct WsServer::Impl {
 
 void WsServer::Impl::setup() {
   ep.clear_access_channels(websocketpp::log::alevel::all);
-  ep.clear_error_channels(websocketpp::log::elevel::all);
-  ep.set_error_channels(websocketpp::log::elevel::fatal);
+  ep.clear_error_channels(websocketpp::log::elevel::all);  // per-connection transport errors
+                                                          // (a client vanishing) are not ours
   ep.init_asio();
   ep.set_reuse_addr(true);
   ep.set_max_message_size(opt.max_message_bytes);

@@ -14,6 +14,18 @@ function(phui_add_test_area area)
                              PHUI_BINARY_DIR="${PROJECT_BINARY_DIR}")
   set_target_properties(test_${area} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
   gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${area})
+  # ctest label `slow` for gtest cases whose suite or test name starts with SLOW_ (e.g.
+  # TEST(PaperScenario, SLOW_Sec8Force)): scripts/test runs them in the main build but
+  # skips them under the sanitizers (ctest -LE slow). See tests/README.md. Runs at ctest
+  # time, after the discovered list (test_<area>_TESTS) is known.
+  set(label_file ${CMAKE_CURRENT_BINARY_DIR}/test_${area}_label_slow.cmake)
+  file(WRITE ${label_file}
+       "foreach(t IN LISTS test_${area}_TESTS)\n"
+       "  if(t MATCHES \"(^|[./])SLOW_\")\n"
+       "    set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${area};slow\")\n"
+       "  endif()\n"
+       "endforeach()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${label_file})
 endfunction()
 
 if(PHUI_BUILD_TESTS)
@@ -21,6 +33,11 @@ if(PHUI_BUILD_TESTS)
   phui_add_test_area(engine phui_engine phui_vehicles)
   phui_add_test_area(server phui_server phui_engine phui_vehicles)
   phui_add_test_area(cli phui_vehicles)
+endif()
+
+# libFuzzer targets (tests/fuzz/fuzz_*.cpp), with -DPHUI_FUZZ=ON (clang): see docs/ci.md
+if(PHUI_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 if(PHUI_BUILD_BENCHMARKS)

@@ -28,8 +28,8 @@ template <int m>
 class DualSystem {
  public:
   explicit DualSystem(const int* rows) {
-    for (int a = 0; a < m; ++a) rows_[a] = rows[a];
     for (int a = 0; a < m; ++a) {
+      rows_[a] = rows[a];
       for (int b = 0; b < m; ++b) M_[a][b] = a == b ? 1.0 : 0.0;
     }
   }
@@ -38,13 +38,16 @@ class DualSystem {
   void add(double s, const double* g) {
     double gc[m];
     for (int a = 0; a < m; ++a) gc[a] = g[rows_[a]];
+#pragma GCC unroll 6
     for (int b = 0; b < m; ++b) {
       const double sg = s * gc[b];
+#pragma GCC unroll 6
       for (int a = b; a < m; ++a) M_[a][b] += sg * gc[a];
     }
   }
 
   bool factor() {
+#pragma GCC unroll 6
     for (int j = 0; j < m; ++j) {
       double v[m];  // L_jk d_k
       double d = M_[j][j];
@@ -55,6 +58,7 @@ class DualSystem {
       if (!(d > 0.0)) return false;  // also rejects NaN
       d_[j] = d;
       inv_d_[j] = 1.0 / d;
+#pragma GCC unroll 6
       for (int i = j + 1; i < m; ++i) {
         double l = M_[i][j];
         for (int k = 0; k < j; ++k) l -= L_[i][k] * v[k];
@@ -68,12 +72,14 @@ class DualSystem {
   Vec6 solve(const Vec6& b) const {
     Vec6 y = b;
     double z[m];
+#pragma GCC unroll 6
     for (int i = 0; i < m; ++i) {
       double v = b[rows_[i]];
       for (int k = 0; k < i; ++k) v -= L_[i][k] * z[k];
-      z[i] = v;
+      z[i] = v;  // z = L⁻¹ b
     }
     for (int i = 0; i < m; ++i) z[i] *= inv_d_[i];
+#pragma GCC unroll 6
     for (int i = m - 1; i >= 0; --i) {
       double v = z[i];
       for (int k = i + 1; k < m; ++k) v -= L_[k][i] * z[k];
@@ -141,16 +147,15 @@ void compact(const SplitProblem& p, CompactProblem& c) {
     if (used[row]) c.rows[c.n_rows++] = row;
   }
   if (c.n_rows == 0) c.rows[c.n_rows++] = 0;  // G = 0: a trivial 1×1 identity block
-  for (int j = 0; j < p.n_vars(); ++j) {
-    const int k = group_size[c.var_of[j]];
-    c.scale[j] = k > 1 ? 1.0 / std::sqrt(static_cast<double>(k)) : 1.0;
+  std::array<double, kMaxSplitVars> var_scale;
+  for (int v = 0; v < c.n; ++v) {
+    var_scale[v] = group_size[v] > 1 ? 1.0 / std::sqrt(static_cast<double>(group_size[v])) : 1.0;
   }
+  for (int j = 0; j < p.n_vars(); ++j) c.scale[j] = var_scale[c.var_of[j]];
 }
 
-// Primal active set on the bounds of min w‖r − C u‖² + ‖u‖²: from the unconstrained
-// optimum projected on the box, solve on the current face; step to the first blocking
-// bound and hold it, or, at a face minimum, release the bound with the most violated KKT
-// sign. Strictly convex: the optimum is unique and found in finitely many changes.
+// Primal active set on the bounds of min w‖r − C u‖² + ‖u‖² (m: rows of C in use).
+// `iterations` counts the faces solved. Strictly convex: the optimum is unique.
 template <int m>
 bool active_set(const CompactProblem& c, const Vec6& r, double w, std::array<double, kMaxSplitVars>& x,
                 int& iterations) {
@@ -160,13 +165,20 @@ bool active_set(const CompactProblem& c, const Vec6& r, double w, std::array<dou
   std::array<Bound, kMaxSplitVars> state;
   std::array<bool, kMaxSplitVars> fixed;  // lower == upper: never leaves its bound
 
-  // M = I6 + w Σ_free g_j g_jᵀ, starting with every variable free
+  // feasible start: every bounded variable held at a bound (the lower one if finite),
+  // only the unbounded ones (the t_i) free. With many buttons active and one push most
+  // f_i end at F_sa, so this is closer to the optimum than the projection of the
+  // unconstrained minimum (which spreads the push over every button).
+  // M = I + w Σ_free g_j g_jᵀ is formed for that working set.
   DualSystem<m> M(c.rows);
   for (int j = 0; j < n; ++j) {
     fixed[j] = c.lower[j] == c.upper[j];
-    if (fixed[j]) {
+    if (std::isfinite(c.lower[j])) {
       state[j] = Bound::Lower;
       x[j] = c.lower[j];
+    } else if (std::isfinite(c.upper[j])) {
+      state[j] = Bound::Upper;
+      x[j] = c.upper[j];
     } else {
       state[j] = Bound::Free;
       M.add(w, G.col(j).data());
@@ -201,50 +213,54 @@ bool active_set(const CompactProblem& c, const Vec6& r, double w, std::array<dou
     ++updates;
   };
 
-  // feasible start: the unconstrained optimum projected on the box
-  if (!solve_subproblem()) return false;
-  for (int j = 0; j < n; ++j) {
-    if (state[j] != Bound::Free) continue;
-    if (x_hat[j] < c.lower[j]) {
-      hold_at(j, Bound::Lower);
-    } else if (x_hat[j] > c.upper[j]) {
-      hold_at(j, Bound::Upper);
-    } else {
-      x[j] = x_hat[j];
-    }
-  }
-  // nothing projected: the unconstrained optimum is feasible, hence optimal
-  bool current = updates == 0;  // y and x̂ belong to the current working set
+  // the KKT tests, with slacks so that rounding noise cannot make the working set oscillate:
+  // a free x̂_j outside its box returns the bound it crossed; a held variable whose
+  // gradient of ½·objective, x_j − w g_jᵀ(r − Gx), has the wrong sign (< 0 at a lower,
+  // > 0 at an upper bound) returns the size of the violation
+  auto crossed_bound = [&](int j) {
+    const double lo = c.lower[j], hi = c.upper[j];
+    if (x_hat[j] < lo - kFeasibleSlack * (1.0 + std::abs(lo))) return Bound::Lower;
+    if (x_hat[j] > hi + kFeasibleSlack * (1.0 + std::abs(hi))) return Bound::Upper;
+    return Bound::Free;
+  };
+  auto multiplier_violation = [&](int j, double y_norm1) {
+    const double grad = x[j] - w * G.col(j).dot(y);
+    const double violation = state[j] == Bound::Lower ? -grad : grad;
+    const double slack =
+        kMultiplierSlack * (1.0 + std::abs(x[j]) + w * G.col(j).lpNorm<Eigen::Infinity>() * y_norm1);
+    return violation > slack ? violation : 0.0;
+  };
 
+  // Primal active set (finite for a strictly convex problem): solve on the current face;
+  // step from x toward its minimiser x̂ until the first bound blocks and hold that bound;
+  // at a face minimum release the bound with the most violated multiplier -- at the first
+  // face minimum every violated bound at once (the pushed buttons leave F_sa together).
+  // A single multiple release keeps the objective strictly decreasing between later face
+  // minima, hence finite termination.
+  bool first_face = true;
   iterations = 0;
-  bool multiple_release = true;
   while (true) {
-    if (!current && !solve_subproblem()) return false;
-    current = false;
+    if (iterations >= kFastSplitMaxIterations) return false;
+    if (!solve_subproblem()) return false;
+    ++iterations;
 
-    // step from x toward x̂ until the first bound blocks it
     double alpha = 1.0;
     int blocking = -1;
     Bound blocking_bound = Bound::Free;
     for (int j = 0; j < n; ++j) {
       if (state[j] != Bound::Free) continue;
-      const double lo = c.lower[j], hi = c.upper[j];
-      if (x_hat[j] < lo - kFeasibleSlack * (1.0 + std::abs(lo))) {
-        const double a = (lo - x[j]) / (x_hat[j] - x[j]);
-        if (a < alpha) alpha = a, blocking = j, blocking_bound = Bound::Lower;
-      } else if (x_hat[j] > hi + kFeasibleSlack * (1.0 + std::abs(hi))) {
-        const double a = (hi - x[j]) / (x_hat[j] - x[j]);
-        if (a < alpha) alpha = a, blocking = j, blocking_bound = Bound::Upper;
-      }
+      const Bound b = crossed_bound(j);
+      if (b == Bound::Free) continue;
+      const double bound = b == Bound::Lower ? c.lower[j] : c.upper[j];
+      const double a = (bound - x[j]) / (x_hat[j] - x[j]);
+      if (a < alpha) alpha = a, blocking = j, blocking_bound = b;
     }
     if (blocking >= 0) {
-      if (iterations >= kFastSplitMaxIterations) return false;
       alpha = std::max(alpha, 0.0);
       for (int j = 0; j < n; ++j) {
         if (state[j] == Bound::Free) x[j] += alpha * (x_hat[j] - x[j]);
       }
       hold_at(blocking, blocking_bound);
-      ++iterations;
       continue;
     }
 
@@ -252,40 +268,19 @@ bool active_set(const CompactProblem& c, const Vec6& r, double w, std::array<dou
     for (int j = 0; j < n; ++j) {
       if (state[j] == Bound::Free) x[j] = std::clamp(x_hat[j], c.lower[j], c.upper[j]);
     }
-    // KKT: the gradient of ½·objective, x_j − w g_jᵀ(r − Gx), must be ≥ 0 at a lower
-    // bound and ≤ 0 at an upper bound. Release the bound that violates this the most --
-    // or, the first time, every violated bound at once: the projected start typically
-    // holds many bounds of which a few must go (all 8 buttons active, one push), and one
-    // multiple release keeps finite termination (objective strictly decreasing between
-    // face minima otherwise).
     const double y_norm1 = y.lpNorm<1>();
     int worst = -1;
     double worst_violation = 0.0;
-    int n_violated = 0;
-    std::array<int, kMaxSplitVars> violated;
     for (int j = 0; j < n; ++j) {
       if (state[j] == Bound::Free || fixed[j]) continue;
-      const double grad = x[j] - w * G.col(j).dot(y);
-      const double violation = state[j] == Bound::Lower ? -grad : grad;
-      const double slack =
-          kMultiplierSlack * (1.0 + std::abs(x[j]) + w * G.col(j).lpNorm<Eigen::Infinity>() * y_norm1);
-      if (violation > slack) {
-        violated[n_violated++] = j;
-        if (violation > worst_violation) {
-          worst = j;
-          worst_violation = violation;
-        }
-      }
+      const double violation = multiplier_violation(j, y_norm1);
+      if (violation <= 0.0) continue;
+      if (first_face) release(j);
+      if (violation > worst_violation) worst = j, worst_violation = violation;
     }
-    if (worst < 0) break;  // optimal
-    if (iterations >= kFastSplitMaxIterations) return false;
-    if (multiple_release) {
-      for (int k = 0; k < n_violated; ++k) release(violated[k]);
-      multiple_release = false;
-    } else {
-      release(worst);
-    }
-    ++iterations;
+    if (worst < 0) break;  // KKT holds: optimal
+    if (!first_face) release(worst);
+    first_face = false;
   }
 
   if (updates > 0) {

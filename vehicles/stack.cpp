@@ -24,6 +24,8 @@
 // current Measurement::applied when the backend provides it.
 // split_solve_time_us is wall-clock time (std::chrono::steady_clock) around the splitter
 // call only: it is the one non-deterministic output and must stay out of any hash.
+// Profiling (set_stage_times): with an accumulator set, each stage's steady_clock time is
+// added to it; nothing else changes (off by default; read only by profilers, never hashed).
 // No heap allocation in step().
 #include "vehicles/stack.hpp"
 
@@ -51,6 +53,27 @@ bool measurement_ok(const Measurement& m) {
     return false;
   return true;
 }
+
+// Adds the time since the last mark to a stage of StackStageTimes (nothing when off).
+class StageClock {
+ public:
+  explicit StageClock(StackStageTimes* out) : out_(out) {
+    if (out_) last_ = std::chrono::steady_clock::now();
+  }
+  void mark(StackStageTimes::Stage stage) {
+    if (!out_) return;
+    const auto now = std::chrono::steady_clock::now();
+    out_->ns[stage] += std::chrono::duration_cast<std::chrono::nanoseconds>(now - last_).count();
+    last_ = now;
+  }
+  void tick() {
+    if (out_) ++out_->ticks;
+  }
+
+ private:
+  StackStageTimes* out_;
+  std::chrono::steady_clock::time_point last_{};
+};
 
 AdmittanceInput desired_input(const DesiredState& d, const Vec3& F_int_W) {
   AdmittanceInput in;
@@ -81,6 +104,7 @@ struct Stack::Impl {
   bool have_pose = false;              // last_p/last_yaw hold a measured pose
   Vec3 last_p_W_m = Vec3::Zero();
   double last_yaw_rad = 0.0;
+  StackStageTimes* stage_times = nullptr;  // profiling hook (set_stage_times)
 
   explicit Impl(const VehicleParams& p) : params(p), mixer(make_mixer_model(p)) {}
 
@@ -133,6 +157,8 @@ struct Stack::Impl {
       observer_needs_anchor = true;
       return command;
     }
+    StageClock clock(stage_times);
+    clock.tick();
     uint32_t flags = 0;
     tel.t_s = m.t_s;
     const double yaw = yaw_of(m.R_WB);
@@ -156,6 +182,7 @@ struct Stack::Impl {
     }
     applied_prev = m.applied;
     tel.residual = observer.estimate();
+    clock.mark(StackStageTimes::kObserver);
 
     // 2. wrench split (§5.2)
     SplitInput split_in;
@@ -179,6 +206,7 @@ struct Stack::Impl {
     for (int i = 0; i < tel.split.n_active && i < kMaxSensors; ++i) F_int_B += tel.split.F_int_B[i];
     tel.F_int_W = m.R_WB * F_int_B;                // Σ R_B^W F̂_int_i^B (eq. 38)
     tel.F_dis_W = m.R_WB * tel.split.F_dis_B;      // R_z(ψ) R_B^H F̂_dis^B = R_B^W F̂_dis^B
+    clock.mark(StackStageTimes::kSplit);
 
     // 3. desired trajectory
     const DesiredState desired = trajectory.evaluate(m.t_s);
@@ -187,6 +215,7 @@ struct Stack::Impl {
     tel.a_d_W = desired.a_W_mps2;
     tel.yaw_d_rad = desired.yaw_rad;
     tel.trajectory_done = desired.done;
+    clock.mark(StackStageTimes::kTrajectory);
 
     // 4. admittance (§6.1)
     const AdmittanceInput adm_in = desired_input(desired, tel.F_int_W);
@@ -203,6 +232,7 @@ struct Stack::Impl {
     tel.p_a_W = adm->p_a_W_m;
     tel.v_a_W = adm->v_a_W_mps;
     tel.a_a_W = adm->a_a_W_mps2;
+    clock.mark(StackStageTimes::kAdmittance);
 
     // 5. geometric tracker (§6.2)
     if (!armed) tracker.reset();
@@ -230,6 +260,7 @@ struct Stack::Impl {
     tel.R_WB_desired = trk.R_WB_desired;
     tel.thrust_cmd_N = trk.thrust_N;
     tel.torque_cmd_B_Nm = trk.torque_B_Nm;
+    clock.mark(StackStageTimes::kTracker);
 
     // 6. mixer
     if (armed) {
@@ -255,6 +286,7 @@ struct Stack::Impl {
     tel.thrust_mixed_N = command.thrust_N;
     tel.torque_mixed_B_Nm = command.torque_B_Nm;
     tel.flags = flags;
+    clock.mark(StackStageTimes::kMixer);
     return command;
   }
 };
@@ -290,6 +322,8 @@ void Stack::set_params(const VehicleParams& params) {
   impl_->params = params;
   impl_->mixer = make_mixer_model(params);
 }
+
+void Stack::set_stage_times(StackStageTimes* times) { impl_->stage_times = times; }
 
 void Stack::set_armed(bool armed) {
   if (armed && !impl_->armed) impl_->tracker.reset();

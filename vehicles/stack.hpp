@@ -4,6 +4,8 @@
 // (Measurement, dt) => (Command, StackTelemetry). Knows nothing of Bullet, sockets or
 // threads; allocation-free in step(). Not thread-safe: one Stack per vehicle, stepped
 // by one thread at a time.
+#include <array>
+#include <cstdint>
 #include <memory>
 
 #include "vehicles/command.hpp"
@@ -13,6 +15,18 @@
 #include "vehicles/vehicle_params.hpp"
 
 namespace phui {
+
+// Per-stage wall-clock time of Stack::step (profiling only: never part of any output, never
+// hashed). Plain accumulators in ns; see Stack::set_stage_times.
+struct StackStageTimes {
+  enum Stage : int { kObserver, kSplit, kTrajectory, kAdmittance, kTracker, kMixer, kCount };
+  std::array<int64_t, kCount> ns{};
+  int64_t ticks = 0;  // steps measured (bad-measurement/uninitialised holds are not)
+  void add(const StackStageTimes& o) {
+    for (int i = 0; i < kCount; ++i) ns[i] += o.ns[i];
+    ticks += o.ticks;
+  }
+};
 
 class Stack {
  public:
@@ -34,6 +48,11 @@ class Stack {
 
   // Live tuning: replaces the parameters, keeps the state (callers validate first).
   void set_params(const VehicleParams& params);
+
+  // Profiling hook: while `times` is non-null, step() adds the steady_clock time of each
+  // stage to it (one clock read per stage boundary, ~20 ns each); nullptr (the default)
+  // measures nothing. The caller owns *times; one accumulator per concurrently stepped stack.
+  void set_stage_times(StackStageTimes* times);
 
   // Explicit arming: disarmed stacks command zero rotor speed.
   void set_armed(bool armed);

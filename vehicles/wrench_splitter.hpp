@@ -54,7 +54,7 @@ struct SplitSolution {
   SplitStatus status = SplitStatus::SolverFailure;  // Ok or SolverFailure
   std::array<double, kMaxSplitVars> x{};
   double objective = 0.0;  // w‖r − Gx‖² + ‖x‖² as the solver computed it
-  int iterations = 0;      // active-set changes (fast) or pivots (CGAL)
+  int iterations = 0;      // faces solved (fast) or pivots (CGAL)
 };
 
 // Validation result: status Ok (problem built), NoneActive or Degenerate with a reason.

@@ -5,11 +5,13 @@
 //       inputs; counters: heap allocations and solver iterations per solve.
 //
 // Every benchmark runs 5 repetitions and reports aggregates; after the run a summary table
-// prints the medians and the ratio cgal/fast measured in this same run. To add a benchmark
-// (e.g. a full Stack::step): write a BM_ function below, register it with
+// prints the median CPU times (robust on a shared machine; for this single-threaded code
+// they equal wall-clock times on an idle one) and the ratio cgal/fast of this same run.
+// To add a benchmark (e.g. a full Stack::step): write a BM_ function below, register it with
 // `->Apply(phui_bench::standard)` (or your own settings), and it appears in the summary's
 // "other benchmarks" list; count allocations with phui_bench::AllocationCounter.
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -121,8 +123,12 @@ BENCHMARK(BM_SplitCgalPaper)->DenseRange(1, 8)->Apply(standard)->MinTime(0.2);
 // The console output plus a record of every median, for the table printed at the end.
 class SummaryReporter : public benchmark::ConsoleReporter {
  public:
+  // colours only on a terminal (the table is meant to be pasted into docs/performance.md)
+  SummaryReporter() : ConsoleReporter(::isatty(::fileno(stdout)) ? OO_ColorTabular : OO_Tabular) {}
+
   struct Median {
-    double real_ns = 0.0;
+    double cpu_ns = 0.0;   // what the table shows: robust on a shared machine
+    double real_ns = 0.0;  // wall clock (the same on an idle machine: one thread)
     double allocs = -1.0;
   };
 
@@ -131,6 +137,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
     for (const Run& run : runs) {
       if (run.run_type != Run::RT_Aggregate || run.aggregate_name != "median" || run.error_occurred) continue;
       Median m;
+      m.cpu_ns = run.GetAdjustedCPUTime() * to_ns(run.time_unit);
       m.real_ns = run.GetAdjustedRealTime() * to_ns(run.time_unit);
       if (auto it = run.counters.find("allocs/solve"); it != run.counters.end()) m.allocs = it->second.value;
       medians_[run.run_name.function_name][run.run_name.args] = m;
@@ -139,7 +146,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
   }
 
   void print_summary() const {
-    std::printf("\nsplit per solve, paper ring, N active sensors (medians of 5 repetitions)\n");
+    std::printf("\nsplit per solve, paper ring, N active sensors: median CPU time of 5 repetitions\n");
     std::printf("%2s  %14s  %18s  %17s  %17s  %11s\n", "N", "fast [ns]", "cgal reduced [ns]",
                 "cgal paper [ns]", "cgal reduced/fast", "fast allocs");
     for (int n = 1; n <= 8; ++n) {
@@ -150,7 +157,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       if (!fast && !reduced && !paper) continue;
       std::printf("%2d  %14s  %18s  %17s  %17s  %11s\n", n, num(fast, "%.0f").c_str(), num(reduced, "%.0f").c_str(),
                   num(paper, "%.0f").c_str(),
-                  fast && reduced ? fmt("%.0fx", reduced->real_ns / fast->real_ns).c_str() : "-",
+                  fast && reduced ? fmt("%.0fx", reduced->cpu_ns / fast->cpu_ns).c_str() : "-",
                   fast && fast->allocs >= 0 ? fmt("%.2f", fast->allocs).c_str() : "-");
     }
     bool header = false;
@@ -158,7 +165,8 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       if (family.rfind("BM_Split", 0) == 0) continue;
       if (!header) std::printf("\nother benchmarks (median)\n"), header = true;
       const Median* m = find(family, arg);
-      std::printf("  %-40s %12.0f ns%s\n", (family + (arg.empty() ? "" : "/" + arg)).c_str(), m->real_ns,
+      std::printf("  %-40s %12.0f ns CPU %12.0f ns wall%s\n", (family + (arg.empty() ? "" : "/" + arg)).c_str(),
+                  m->cpu_ns, m->real_ns,
                   m->allocs >= 0 ? fmt("   allocs %.2f", m->allocs).c_str() : "");
     }
   }
@@ -178,7 +186,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
     std::snprintf(buf, sizeof buf, f, v);
     return buf;
   }
-  static std::string num(const Median* m, const char* f) { return m ? fmt(f, m->real_ns) : "-"; }
+  static std::string num(const Median* m, const char* f) { return m ? fmt(f, m->cpu_ns) : "-"; }
   const Median* find(const std::string& family, const std::string& arg) const {
     auto f = medians_.find(family);
     if (f == medians_.end()) return nullptr;

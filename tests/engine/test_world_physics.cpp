@@ -214,6 +214,56 @@ TEST(WorldPhysics, ConstantDisturbanceInHIsTheTrueDisturbance) {
   EXPECT_LT(newton.max_ang_err, 1e-6);
 }
 
+TEST(WorldPhysics, RotorDragAndGroundEffectAreRealForcesTheVehicleDoesNotKnow) {
+  // rotor drag: F_i = −k_rd ω_i (I − z zᵀ) v_rel at each hub; equal rotors, v ∥ x_B:
+  // F = −k_rd Σω_i v, no moment (Σ p_i = 0)
+  {
+    World w(zero_g_world());
+    VehicleDef d = manual_vehicle("drag", Vec3::Zero(), false);
+    d.v_W_mps = Vec3(1.0, 0.0, 0.0);
+    d.plant_def.rotor_drag = true;
+    const auto id = w.add_vehicle(d);
+    ASSERT_TRUE(id) << id.error();
+    const VehicleSnapshot& s = w.vehicle(id.value());
+    const double wr = 500.0;
+    // start at 500 rad/s: hold the command there from the first step
+    ASSERT_EQ(w.set_manual_rotor_speeds(id.value(), {wr, wr, wr, wr}), "");
+    w.step_for(0.3);  // motors settle (10 time constants)
+    NewtonCheck newton;
+    newton.step(w, id.value());
+    double sum_w = 0.0;
+    for (double wi : s.rotor_speed_radps) sum_w += wi;
+    const Vec3 v_prev = s.v_W_mps - s.a_W_mps2 * w.dt_s();  // the velocity the drag saw
+    const Vec3 F_expected = -d.plant_def.rotor_drag_Ns_per_m_radps * sum_w * Vec3(v_prev.x(), v_prev.y(), 0.0);
+    EXPECT_NEAR((s.phys_true.F_W_N - F_expected).norm(), 0.0, 1e-9);
+    EXPECT_LT(s.phys_true.tau_B_Nm.norm(), 1e-9);
+    // matched plant: ext = phys, except the gravity the stack believes in and this world
+    // lacks: m_n a + m_n g_n e3 − ρ R e3 = F_phys + m_n g_n e3
+    EXPECT_NEAR((s.ext_true.F_W_N - s.phys_true.F_W_N - d.nominal.mass_kg * d.nominal.gravity_mps2 * Vec3::UnitZ()).norm(),
+                0.0, 1e-9);
+    EXPECT_NEAR(s.thrust_applied_N, 4.0 * d.nominal.k_f_N_per_radps2 * s.rotor_speed_radps[0] * s.rotor_speed_radps[0],
+                1e-6) << "the applied wrench (Measurement::applied) excludes the drag";
+    EXPECT_LT(newton.max_lin_err, 1e-9);
+  }
+  // ground effect: thrust gain 1/(1 − (R_p/4z)²) at hub height z (Cheeseman & Bennett)
+  {
+    World w;  // ground at z = 0
+    const double z = 0.2;
+    VehicleDef d = manual_vehicle("low", Vec3(0.0, 0.0, z), true);
+    d.plant_def.ground_effect = true;
+    const auto id = w.add_vehicle(d);
+    ASSERT_TRUE(id) << id.error();
+    w.step();
+    const VehicleSnapshot& s = w.vehicle(id.value());
+    const double q = d.plant_def.prop_radius_m / (4.0 * z);
+    const double gain = 1.0 / (1.0 - q * q);
+    EXPECT_NEAR(s.phys_true.F_W_N.z(), (gain - 1.0) * s.thrust_applied_N, 1e-9);
+    EXPECT_NEAR(s.ext_true.F_H_N.z(), (gain - 1.0) * s.thrust_applied_N, 1e-9) << "a disturbance for the stack";
+    EXPECT_GT(s.a_W_mps2.z(), 0.0) << "at hover thrust the surplus lifts the vehicle";
+    EXPECT_EQ(s.n_contacts, 0);
+  }
+}
+
 // ---- contacts on the ring ---------------------------------------------------------------------
 
 struct PushResult {
@@ -369,27 +419,32 @@ TEST(WorldPhysics, VerticalPushOnTheRingGivesTorqueButNoButton) {
   ASSERT_EQ(w.act(a.value(), act), "");
   NewtonCheck newton;
   int in_contact = 0;
-  double max_button = 0.0;
+  double max_button_ratio = 0.0;
+  bool pressed = false;
   for (int k = 0; k < 3000; ++k) {
     newton.step(w, v.value());
     const VehicleSnapshot& s = w.vehicle(v.value());
-    for (int i = 0; i < 8; ++i) max_button = std::max(max_button, s.ring_force_N[i]);
-    if (s.int_true.F_W_N.norm() < 0.1) continue;
+    const AvatarSnapshot& as = w.avatar(a.value());
+    if (as.phase == AvatarPhase::Press) pressed = true;
+    if (pressed && as.phase != AvatarPhase::Press) break;  // afterwards the free vehicle tumbles
+    const double F = s.int_true.F_W_N.norm();
+    if (F < 0.05) continue;
     ++in_contact;
-    // the torque about the CoM is r × F of the contact points (B): for a downward force
-    // at s1 (x_B = L) it pitches the vehicle nose-down, τ_y = L·|F_z| > 0
-    Vec3 tau = Vec3::Zero();
-    for (int c = 0; c < s.n_contacts; ++c) tau += s.contacts[c].point_B_m.cross(s.R_WB.transpose() * s.contacts[c].force_W_N);
+    for (int i = 0; i < 8; ++i) max_button_ratio = std::max(max_button_ratio, s.ring_force_N[i] / F);
+    // a downward force at s1 (x_B = L) pitches the vehicle nose-down: τ_y = L·|F_z| > 0
     EXPECT_GT(s.int_true.tau_B_Nm.y(), 0.0);
-    EXPECT_LT(std::abs(s.int_true.tau_B_Nm.y() - tau.y()), 0.05 * std::abs(tau.y()) + 1e-9)
-        << "B-frame torque vs pre-step geometry (rotation within one step)";
+    EXPECT_NEAR(s.int_true.tau_B_Nm.y(), L * std::abs(s.int_true.F_W_N.z()), 0.05 * L * F)
+        << "moment arm L (the contact stays within a few mm of the ring top at s1)";
   }
-  EXPECT_GT(in_contact, 100);
-  // vertical loads go to the mounts: no button feels them (the contact normal stays within
-  // a few degrees of z_B while the vehicle tilts, well below the 0.5 N threshold)
-  EXPECT_LT(max_button, 0.5);
-  // Bullet's angular momentum change matches the torque we read (1e-6: Bullet's implicit
-  // gyroscopic term vs our explicit −ω×Iω differ by O(|ω|² dt))
+  EXPECT_GT(in_contact, 250) << "0.3 s of contact";
+  // vertical loads go to the mounts: the buttons feel only the in-plane part, i.e. the
+  // friction of the ring sliding under the hand as the vehicle pitches (at most
+  // μ = μ_hand · μ_vehicle of the normal force) plus the normal's tilt (the following hand
+  // turns its push with the vehicle: below 1 %)
+  const double mu = ad.hand_friction * VehicleDef{}.plant_def.friction;
+  EXPECT_LT(max_button_ratio, mu + 0.01);
+  // Bullet's momentum changes match the force and torque we read (angular: 1e-6, Bullet's
+  // implicit gyroscopic term vs our explicit −ω×Iω differ by O(|ω|² dt))
   EXPECT_LT(newton.max_lin_err, 1e-9);
   EXPECT_LT(newton.max_ang_err, 1e-6);
 }

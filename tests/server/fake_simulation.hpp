@@ -2,7 +2,8 @@
 // FakeSimulation: a SimulationService without physics, for the transport/protocol tests.
 // Two vehicles ("alpha", "beta", default parameters) and one avatar ("hand"). A publisher
 // thread emits a snapshot every `dt_s` of sim time (as fast as `wall_period` allows);
-// vehicle i's true position is (t, i, 1) so a client can tell frames apart. Commands are
+// vehicle i's true position is (t, i, 1) so a client can tell frames apart. By default
+// 4 ms of sim time every 2 ms of wall time (2x real time). Commands are
 // recorded; set_params and spawn/remove change the description like the real world does.
 #include <atomic>
 #include <chrono>
@@ -16,7 +17,7 @@ namespace phui::server::testing {
 
 class FakeSimulation final : public SimulationService {
  public:
-  explicit FakeSimulation(double dt_s = 0.004, std::chrono::microseconds wall_period = std::chrono::microseconds(500))
+  explicit FakeSimulation(double dt_s = 0.004, std::chrono::microseconds wall_period = std::chrono::microseconds(2000))
       : dt_s_(dt_s), wall_period_(wall_period) {
     auto d = std::make_shared<WorldDescription>();
     d->version = 1;

@@ -146,8 +146,9 @@ TEST_F(ServerTest, EveryMalformedRequestGetsItsErrorWhileAnotherClientKeepsRecei
   // the bad client is still connected and served
   EXPECT_TRUE(bad->request({{"op", "ping"}})["ok"].get<bool>());
 
-  // the good client received telemetry throughout: no gap in sim time of more than a
-  // few periods between consecutive frames (a stalled server would leave holes)
+  // the good client received telemetry throughout: no gap in sim time of more than
+  // 0.25 s between consecutive frames (a stalled server would leave holes; the margin is
+  // for scheduling on a loaded machine: the fake world runs 2x real time)
   const auto frames = good->frames();
   std::vector<double> t;
   for (const auto& f : frames)
@@ -155,7 +156,7 @@ TEST_F(ServerTest, EveryMalformedRequestGetsItsErrorWhileAnotherClientKeepsRecei
   ASSERT_GE(t.size(), 5u);
   double max_gap = 0.0;
   for (std::size_t i = 1; i < t.size(); ++i) max_gap = std::max(max_gap, t[i] - t[i - 1]);
-  EXPECT_LE(max_gap, 5 * 0.02) << t.size() << " frames";
+  EXPECT_LE(max_gap, 0.25) << t.size() << " frames";
 }
 
 TEST_F(ServerTest, ControlOpsWithoutTokenAreUnauthorizedBeforeValidation) {

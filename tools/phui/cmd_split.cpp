@@ -308,6 +308,11 @@ int run(int argc, char** argv) {
   CLI::App app{"Split residual wrenches into disturbance and interaction (paper §5.2): JSON lines on stdin, "
                "one JSON line per input on stdout.",
                "phui split"};
+  app.footer(
+      "Input line keys: rpy [roll, pitch, yaw] rad or R (R_B^W, 9 numbers row-major or 3x3); r (6: F_ext in H,\n"
+      "tau_ext in B); active (1-based sensor numbers); optional levels (one per active sensor, force sensors),\n"
+      "w, F_sa, ring (vehicle config path). Output: line, status, F_dis_B, tau_dis_B, F_int_H, tau_int_B,\n"
+      "interactions [{sensor, F_B, tau_B}], objective, iterations; or {line, error}. Exit 1 if any line failed.");
   std::string solver = "fast", formulation = "reduced";
   Options options;
   double F_sa = -1.0;

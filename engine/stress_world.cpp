@@ -1,0 +1,600 @@
+#include "engine/stress_world.hpp"
+
+#include <malloc.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+
+#include <btBulletDynamicsCommon.h>
+
+#include "engine/rng.hpp"
+#include "engine/telemetry_signals.hpp"
+#include "vehicles/stack.hpp"
+#include "vehicles/trajectory_generator.hpp"
+
+namespace phui {
+
+namespace {
+
+constexpr int kMaxStressVehicles = 100000;
+constexpr int kMaxStressAvatars = 10000;
+
+std::string num(double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", x);
+  return buf;
+}
+
+double wall_now_s() {
+  using namespace std::chrono;
+  return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+double process_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+double load_average_1min() {
+  std::FILE* f = std::fopen("/proc/loadavg", "r");
+  if (!f) return -1.0;
+  double l = -1.0;
+  if (std::fscanf(f, "%lf", &l) != 1) l = -1.0;
+  std::fclose(f);
+  return l;
+}
+
+uint64_t (*g_alloc_counter)() = nullptr;
+int64_t allocations_now() { return g_alloc_counter ? static_cast<int64_t>(g_alloc_counter()) : -1; }
+
+std::string hex64(uint64_t x) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(x));
+  return buf;
+}
+
+// FNV-1a step over raw bytes
+inline void fnv(uint64_t& h, const void* p, size_t n) {
+  const auto* c = static_cast<const unsigned char*>(p);
+  for (size_t i = 0; i < n; ++i) {
+    h ^= c[i];
+    h *= 0x100000001B3ull;
+  }
+}
+template <class T>
+inline void fnv_value(uint64_t& h, const T& x) {
+  fnv(h, &x, sizeof x);
+}
+
+// ---- layout ---------------------------------------------------------------------------
+
+enum class Role { Hover, Circle, CrossA, CrossB };
+
+struct Grid {
+  int n = 0, cols = 1;
+  double s = 2.0, z = 1.5;
+  int col(int i) const { return i % cols; }
+  int row(int i) const { return i / cols; }
+  Vec3 centre(int i) const { return Vec3(s * col(i), s * row(i), z); }
+  Role role(int i) const {
+    switch (i % 4) {
+      case 0: return Role::Hover;
+      case 1: return Role::Circle;
+      case 2: return (i + 1 < n && col(i) + 1 < cols) ? Role::CrossA : Role::Hover;
+      default: return (col(i) >= 1 && role(i - 1) == Role::CrossA) ? Role::CrossB : Role::Hover;
+    }
+  }
+};
+
+// back and forth between a and b (starting at a, first leg toward b) for `legs` legs
+std::vector<Vec3> shuttle(const Vec3& a, const Vec3& b, int legs) {
+  std::vector<Vec3> w;
+  w.reserve(static_cast<size_t>(legs));
+  for (int k = 0; k < legs; ++k) w.push_back(k % 2 == 0 ? b : a);
+  return w;
+}
+
+}  // namespace
+
+void set_alloc_counter(uint64_t (*count)()) { g_alloc_counter = count; }
+
+double resident_set_MiB() {
+  std::FILE* f = std::fopen("/proc/self/statm", "r");
+  if (!f) return 0.0;
+  long pages_total = 0, pages_resident = 0;
+  const int n = std::fscanf(f, "%ld %ld", &pages_total, &pages_resident);
+  std::fclose(f);
+  if (n != 2) return 0.0;
+  return static_cast<double>(pages_resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
+}
+
+double heap_in_use_bytes() {
+  const struct mallinfo2 mi = mallinfo2();
+  return static_cast<double>(mi.uordblks) + static_cast<double>(mi.hblkhd);
+}
+
+std::string validate_stress_config(const StressConfig& c) {
+  if (c.vehicles < 1 || c.vehicles > kMaxStressVehicles)
+    return "vehicles: must be in [1, " + std::to_string(kMaxStressVehicles) + "] (got " + std::to_string(c.vehicles) + ")";
+  if (c.avatars < 0 || c.avatars > kMaxStressAvatars)
+    return "avatars: must be in [0, " + std::to_string(kMaxStressAvatars) + "] (got " + std::to_string(c.avatars) + ")";
+  if (!std::isfinite(c.duration_s) || c.duration_s <= 0.0 || c.duration_s > 1e6)
+    return "duration: must be in (0, 1e6] s (got " + num(c.duration_s) + ")";
+  if (c.threads < 1 || c.threads > 64) return "threads: must be in [1, 64] (got " + std::to_string(c.threads) + ")";
+  if (!std::isfinite(c.physics_dt_s) || c.physics_dt_s <= 0.0 || c.physics_dt_s > 0.05)
+    return "physics_dt_s: must be in (0, 0.05] (got " + num(c.physics_dt_s) + ")";
+  if (!std::isfinite(c.control_rate_Hz) || c.control_rate_Hz <= 0.0)
+    return "control_rate_Hz: must be > 0 (got " + num(c.control_rate_Hz) + ")";
+  if (!std::isfinite(c.spacing_m) || c.spacing_m < 1.0 || c.spacing_m > 100.0)
+    return "spacing_m: must be in [1, 100] (got " + num(c.spacing_m) + "; rings are 0.7 m across)";
+  if (!std::isfinite(c.altitude_m) || c.altitude_m < 0.5 || c.altitude_m > 100.0)
+    return "altitude_m: must be in [0.5, 100] (got " + num(c.altitude_m) + ")";
+  if (!std::isfinite(c.sigma_Npm) || c.sigma_Npm < 0.0) return "sigma_Npm: must be >= 0 (got " + num(c.sigma_Npm) + ")";
+  if (!std::isfinite(c.telemetry_rate_Hz) || c.telemetry_rate_Hz <= 0.0)
+    return "telemetry_rate_Hz: must be > 0 (got " + num(c.telemetry_rate_Hz) + ")";
+  if (c.profile_every < 0) return "profile_every: must be >= 0 (got " + std::to_string(c.profile_every) + ")";
+  if (!std::isfinite(c.progress_interval_s) || c.progress_interval_s <= 0.0)
+    return "progress_interval_s: must be > 0";
+  return "";
+}
+
+Result<Scenario> make_stress_scenario(const StressConfig& c, const Scenario* base) {
+  // (config, template) => N vehicles on the grid, M avatars with seeded scripts
+  using R = Result<Scenario>;
+  if (std::string e = validate_stress_config(c); !e.empty()) return R::failure(e);
+  Scenario sc;
+  if (base) sc.world = base->world;
+  if (!base || c.seed_given) sc.world.seed = c.seed;
+  if (!base || c.physics_dt_given) sc.world.physics_dt_s = c.physics_dt_s;
+  sc.world.threads = c.threads;
+  sc.world.reserve_vehicles = c.vehicles;
+  sc.world.reserve_avatars = c.avatars;
+  sc.name = "stress-" + std::to_string(c.vehicles) + "v-" + std::to_string(c.avatars) + "a";
+  sc.description = "phui stress: " + std::to_string(c.vehicles) + " vehicles (hover, circle, crossing pairs) and " +
+                   std::to_string(c.avatars) + " avatars pushing at random (seed " + std::to_string(sc.world.seed) + ")";
+  sc.source = base ? base->source : "phui stress";
+  sc.duration_s = c.duration_s;
+  sc.telemetry_rate_Hz = c.telemetry_rate_Hz;
+
+  Grid g;
+  g.n = c.vehicles;
+  g.cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(c.vehicles))));
+  g.s = c.spacing_m;
+  g.z = c.altitude_m;
+  const double extent = g.s * g.cols;
+  if (sc.world.ground && extent > sc.world.ground_half_extent_m)
+    return R::failure("vehicles: a grid of " + std::to_string(g.cols) + " x " + std::to_string(g.cols) + " cells of " +
+                      num(g.s) + " m does not fit the ground (half extent " + num(sc.world.ground_half_extent_m) + " m)");
+
+  const VehicleDef tmpl = base && !base->vehicles.empty() ? base->vehicles[0].def : VehicleDef{};
+  const std::string params_file = base && !base->vehicles.empty() ? base->vehicles[0].params_file : "";
+  const double cross_speed = 0.5;
+  const int legs = std::max(1, static_cast<int>(std::ceil(c.duration_s * cross_speed / g.s)) + 1);
+  sc.vehicles.reserve(static_cast<size_t>(c.vehicles));
+  for (int i = 0; i < c.vehicles; ++i) {
+    ScenarioVehicle v;
+    v.def = tmpl;
+    v.params_file = params_file;
+    v.def.name = "uav" + std::to_string(i);
+    v.def.nominal.control_rate_Hz = c.control_rate_Hz;
+    v.def.nominal.admittance.sigma_Npm = Vec3::Constant(c.sigma_Npm);
+    v.def.nominal.admittance.max_offset_m = 0.4 * g.s;
+    if (v.def.plant) v.def.plant->control_rate_Hz = c.control_rate_Hz;
+    v.def.disturbances.clear();
+    const Vec3 ctr = g.centre(i);
+    TrajectorySpec& tr = v.def.trajectory;
+    tr = TrajectorySpec{};
+    switch (g.role(i)) {
+      case Role::Hover:
+        v.def.p_W_m = ctr;
+        tr.kind = TrajectoryKind::Hover;
+        tr.position_W_m = ctr;
+        break;
+      case Role::Circle: {
+        const double d = 0.3 * g.s;
+        v.def.p_W_m = ctr;
+        tr.kind = TrajectoryKind::Circle;
+        tr.position_W_m = ctr + Vec3(0.5 * d, 0.0, 0.0);  // the vehicle starts on the circle
+        tr.diameter_m = d;
+        tr.speed_mps = 0.3;
+        tr.clockwise = (i / 4) % 2 == 1;
+        break;
+      }
+      case Role::CrossA:
+      case Role::CrossB: {
+        const bool a = g.role(i) == Role::CrossA;
+        const Vec3 off(0.0, a ? -0.2 : 0.2, 0.0);  // lines 0.4 m apart: rings overlap 0.28 m
+        const Vec3 from = ctr + off;
+        const Vec3 to = (a ? g.centre(i + 1) : g.centre(i - 1)) + off;
+        v.def.p_W_m = from;
+        tr.kind = TrajectoryKind::Waypoints;
+        tr.speed_mps = cross_speed;
+        tr.waypoints_W_m = shuttle(from, to, legs);
+        break;
+      }
+    }
+    if (std::string e = validate_trajectory_spec(tr); !e.empty())
+      return R::failure("vehicles[" + std::to_string(i) + "].trajectory: " + e);
+    sc.vehicles.push_back(std::move(v));
+  }
+
+  // avatars: each serves a block of consecutive cells, pushing vehicles around its home cell
+  const AvatarDef atmpl = base && !base->avatars.empty() ? base->avatars[0].def : AvatarDef{};
+  const int n_ring = static_cast<int>(tmpl.nominal.ring.sensors.size());
+  sc.avatars.reserve(static_cast<size_t>(c.avatars));
+  for (int j = 0; j < c.avatars; ++j) {
+    ScenarioAvatar a;
+    a.def = atmpl;
+    a.def.name = "human" + std::to_string(j);
+    a.def.max_hand_speed_mps = std::max(a.def.max_hand_speed_mps, 1.5);
+    const int block = (c.vehicles + c.avatars - 1) / c.avatars;
+    const int home_cell = std::min(c.vehicles - 1, j * block + block / 2);
+    const Vec3 home = g.centre(home_cell) + Vec3(0.0, -0.5 * g.s, 0.0);
+    a.def.home_W_m = home;
+    a.def.body_W_m = Vec3(home.x(), home.y() - 0.4, 0.0);
+    // candidate targets: the home cell, its row neighbours, and the three cells of the row
+    // below (home is on the line between the two rows): every straight path from home to
+    // one of them passes >= 0.89 s from the others' cell centres
+    std::vector<int> near;
+    for (int dr = -1; dr <= 0; ++dr) {
+      for (int dc = -1; dc <= 1; ++dc) {
+        const int r = g.row(home_cell) + dr, col = g.col(home_cell) + dc;
+        if (r < 0 || col < 0 || col >= g.cols) continue;
+        const int k = r * g.cols + col;
+        if (k < c.vehicles) near.push_back(k);
+      }
+    }
+    Rng rng(derive_seed(sc.world.seed, stream::kUser + 7, static_cast<uint64_t>(j)));
+    double t = 0.3 + rng.uniform(0.0, 0.5);
+    while (t < c.duration_s - 0.2) {
+      ScriptedAction sa;
+      AvatarAction& act = sa.action;
+      const int target = near[static_cast<size_t>(rng.next_u64() % near.size())];
+      sa.vehicle = sc.vehicles[static_cast<size_t>(target)].def.name;
+      act.start_s = t;
+      act.follow = true;
+      const double u = rng.uniform();
+      double busy_s = 0.0;  // press/pull time after the reach
+      if (u < 0.4 && n_ring > 0) {
+        act.kind = AvatarActionKind::PushSensor;
+        act.sensor = 1 + static_cast<int>(rng.next_u64() % static_cast<uint64_t>(n_ring));
+        act.force_N = rng.uniform(2.0, 6.0);
+        act.duration_s = busy_s = rng.uniform(0.4, 1.2);
+      } else if (u < 0.7) {
+        act.kind = AvatarActionKind::PushAngle;
+        act.angle_rad = rng.uniform(-kPi, kPi);
+        act.force_N = rng.uniform(2.0, 6.0);
+        act.duration_s = busy_s = rng.uniform(0.4, 1.2);
+      } else if (u < 0.9) {
+        act.kind = AvatarActionKind::Impact;
+        act.angle_rad = rng.uniform(-kPi, kPi);
+        act.speed_mps = rng.uniform(0.6, 1.5);
+      } else {
+        act.kind = AvatarActionKind::Pull;
+        act.angle_rad = rng.uniform(-kPi, kPi);
+        act.force_N = rng.uniform(2.0, 4.0);
+        act.duration_s = busy_s = rng.uniform(0.4, 1.0);
+      }
+      a.script.push_back(sa);
+      // back home before the next target (so that hands do not sweep through other cells)
+      ScriptedAction home_again;
+      home_again.action.kind = AvatarActionKind::Retreat;
+      home_again.action.start_s = t + 1.2 + busy_s;  // reach (≤ 1 m at 1.5 m/s) + press
+      if (home_again.action.start_s < c.duration_s) a.script.push_back(home_again);
+      t = home_again.action.start_s + rng.uniform(0.8, 2.0);
+    }
+    sc.avatars.push_back(std::move(a));
+  }
+  return R(std::move(sc));
+}
+
+// ---- runner -----------------------------------------------------------------------------
+
+struct StressRunner::Track {
+  VehicleId id;
+  std::vector<TelemetrySignal> signals;  // the deterministic ones
+  int64_t k = 0;
+  double next_s = 0.0;
+  VehicleFailure failure;
+  bool failed = false;
+};
+
+StressRunner::StressRunner() = default;
+StressRunner::~StressRunner() = default;
+
+Result<std::unique_ptr<StressRunner>> StressRunner::create(const Scenario& scenario, const StressConfig& c) {
+  using R = Result<std::unique_ptr<StressRunner>>;
+  if (std::string e = validate_stress_config(c); !e.empty()) return R::failure(e);
+  std::unique_ptr<StressRunner> r(new StressRunner());
+  try {
+    if (std::string e = r->setup(scenario, c); !e.empty()) return R::failure(scenario.source + ": " + e);
+  } catch (const std::exception& e) {
+    return R::failure(scenario.source + ": " + e.what());
+  }
+  return R(std::move(r));
+}
+
+std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
+  config_ = c;
+  duration_s_ = sc.duration_s;
+  const double t0 = wall_now_s();
+  WorldDef wd = sc.world;
+  wd.threads = c.threads;
+  wd.reserve_vehicles = std::max<int>(wd.reserve_vehicles, static_cast<int>(sc.vehicles.size()));
+  wd.reserve_avatars = std::max<int>(wd.reserve_avatars, static_cast<int>(sc.avatars.size()));
+  if (std::string e = validate_world_def(wd); !e.empty()) return e;
+  world_ = std::make_unique<World>(wd);
+  world_->set_profiling(c.profile_every);
+  events_.reserve(4096);
+  // memory per vehicle: measured from here (the empty world and the runner's buffers are
+  // fixed costs, not per vehicle)
+  rss_before_MiB_ = resident_set_MiB();
+  heap_before_B_ = heap_in_use_bytes();
+  ids_.reserve(sc.vehicles.size());
+  tracks_.reserve(sc.vehicles.size());
+  std::vector<TelemetrySignal> signals;
+  int signals_for = -1;
+  for (size_t i = 0; i < sc.vehicles.size(); ++i) {
+    const ScenarioVehicle& v = sc.vehicles[i];
+    Result<VehicleId> id = world_->add_vehicle(v.def);
+    if (!id) return "vehicles[" + std::to_string(i) + "]: " + id.error();
+    for (const HilButtonWindow& hw : v.hil_buttons) {
+      std::string e = world_->add_button_override(id.value(), hw.mask, hw.from_s, hw.to_s, hw.level);
+      if (!e.empty()) return "vehicles[" + std::to_string(i) + "].hil_buttons: " + e;
+    }
+    ids_.push_back(id.value());
+    Track tr;
+    tr.id = id.value();
+    const int n_sensors = world_->vehicle(id.value()).n_sensors;
+    if (n_sensors != signals_for) {
+      signals.clear();
+      for (TelemetrySignal& s : telemetry_signals(n_sensors))
+        if (!s.wall_clock) signals.push_back(std::move(s));
+      signals_for = n_sensors;
+    }
+    tr.signals = signals;
+    tr.failure.vehicle = v.def.name;
+    tracks_.push_back(std::move(tr));
+  }
+  for (size_t i = 0; i < sc.avatars.size(); ++i) {
+    const ScenarioAvatar& a = sc.avatars[i];
+    const std::string where = "avatars[" + std::to_string(i) + "]";
+    Result<AvatarId> id = world_->add_avatar(a.def);
+    if (!id) return where + ": " + id.error();
+    for (size_t k = 0; k < a.script.size(); ++k) {
+      AvatarAction action = a.script[k].action;
+      if (!a.script[k].vehicle.empty()) {
+        const std::optional<VehicleId> vid = world_->vehicle_by_name(a.script[k].vehicle);
+        if (!vid) return where + ".script[" + std::to_string(k) + "].vehicle: unknown vehicle \"" + a.script[k].vehicle + "\"";
+        action.vehicle = *vid;
+      }
+      if (std::string e = world_->act(id.value(), action); !e.empty()) return where + ".script[" + std::to_string(k) + "]: " + e;
+    }
+  }
+
+  StressSummary& s = summary_;
+  s.vehicles = static_cast<int>(sc.vehicles.size());
+  s.avatars = static_cast<int>(sc.avatars.size());
+  s.threads = world_->threads();
+  s.seed = wd.seed;
+  s.physics_dt_s = wd.physics_dt_s;
+  s.control_rate_Hz = sc.vehicles.empty() ? 0.0 : sc.vehicles[0].def.nominal.control_rate_Hz;
+  s.setup_s = wall_now_s() - t0;
+  return "";
+}
+
+void StressRunner::after_step() {
+  // (World after a step) => events counted and hashed, telemetry rows hashed, failures
+  const World& w = *world_;
+  events_.clear();
+  world_->drain_events(events_);
+  for (const WorldEvent& e : events_) {
+    ++summary_.events;
+    const int kind = static_cast<int>(e.kind);
+    fnv_value(hash_, kind);
+    fnv_value(hash_, e.step);
+    fnv_value(hash_, e.vehicle.index);
+    fnv_value(hash_, e.avatar.index);
+    fnv_value(hash_, e.sensor);
+    const int state = (e.active ? 1 : 0) | (e.level << 1);
+    fnv_value(hash_, state);
+    const int partner = static_cast<int>(e.partner.kind);
+    fnv_value(hash_, partner);
+    fnv_value(hash_, e.partner.vehicle.index);
+    fnv_value(hash_, e.partner.avatar.index);
+    switch (e.kind) {
+      case WorldEventKind::ButtonChanged:
+        if (e.active) ++summary_.button_presses;
+        break;
+      case WorldEventKind::ContactBegan:
+        ++summary_.contacts;
+        if (e.partner.kind == ContactPartnerKind::Vehicle) ++summary_.contacts_vehicle_vehicle;
+        if (e.partner.kind == ContactPartnerKind::Avatar) ++summary_.contacts_avatar;
+        if (e.partner.kind == ContactPartnerKind::Ground) ++summary_.contacts_ground;
+        break;
+      case WorldEventKind::ActionStarted: ++summary_.avatar_actions; break;
+      default: break;
+    }
+  }
+
+  // telemetry stage: the rows a recorder at telemetry_rate_Hz would write, hashed
+  const auto c0 = std::chrono::steady_clock::now();
+  const double t = w.time_s();
+  const double period = 1.0 / config_.telemetry_rate_Hz;
+  for (Track& tr : tracks_) {
+    const VehicleSnapshot* s = w.find_vehicle(tr.id);
+    if (!s || !s->control_tick) continue;
+    ++summary_.control_ticks;
+    // failures (every control tick)
+    const uint32_t f = s->telemetry.flags;
+    const bool non_finite = !s->p_W_m.allFinite() || !s->v_W_mps.allFinite() || !s->R_WB.allFinite() ||
+                            !std::isfinite(s->command.thrust_N) || !s->telemetry.residual.allFinite();
+    VehicleFailure& vf = tr.failure;
+    // a failure: NaN, bad measurement, split fallback, mixer saturation (tilt limits and
+    // pose dropouts are counted alongside but are not failures on their own)
+    const bool any = non_finite || (f & (kFlagBadMeasurement | kFlagSplitFallback | kFlagMixerSaturated));
+    if (any && !tr.failed) {
+      vf.first_t_s = t;
+      tr.failed = true;
+    }
+    vf.non_finite += non_finite;
+    vf.bad_measurement += (f & kFlagBadMeasurement) != 0;
+    vf.split_fallback += (f & kFlagSplitFallback) != 0;
+    vf.mixer_saturated += (f & kFlagMixerSaturated) != 0;
+    vf.tilt_limited += (f & kFlagTiltLimited) != 0;
+    vf.pose_invalid += (f & kFlagPoseInvalid) != 0;
+    if (t < tr.next_s - 1e-9) continue;
+    for (const TelemetrySignal& sig : tr.signals) {
+      const double x = sig(*s);
+      fnv_value(hash_, x);
+    }
+    while (tr.next_s <= t + 1e-9) tr.next_s = static_cast<double>(++tr.k) * period;
+  }
+  telemetry_ns_ += std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - c0).count();
+}
+
+const StressSummary& StressRunner::run(const std::function<void(const StressProgress&)>& progress) {
+  StressSummary& s = summary_;
+  const int64_t end_step = std::llround(duration_s_ / world_->dt_s());
+  const int64_t steady_step = std::min<int64_t>(end_step, std::llround(1.0 / world_->dt_s()));
+  const double w0 = wall_now_s();
+  const double c0 = process_cpu_s();
+  const int64_t a0 = allocations_now();
+  int64_t a_steady = -1;
+  double next_progress = config_.progress_interval_s;
+  while (world_->step_count() < end_step) {
+    world_->step();
+    after_step();
+    if (world_->step_count() == steady_step) a_steady = allocations_now();
+    const double t = world_->time_s();
+    if (progress && t >= next_progress - 1e-9) {
+      progress(StressProgress{t, duration_s_, wall_now_s() - w0});
+      while (next_progress <= t + 1e-9) next_progress += config_.progress_interval_s;
+    }
+  }
+  const int64_t a1 = allocations_now();
+  s.wall_s = wall_now_s() - w0;
+  s.cpu_s = process_cpu_s() - c0;
+  s.load_average_1min = load_average_1min();
+  if (progress) progress(StressProgress{world_->time_s(), duration_s_, s.wall_s});
+  s.steps = world_->step_count();
+  s.sim_s = world_->time_s();
+  const double vsteps = static_cast<double>(s.vehicles) * static_cast<double>(s.steps);
+  s.real_time_factor = s.wall_s > 0 ? s.sim_s / s.wall_s : 0.0;
+  s.vehicle_steps_per_s = s.wall_s > 0 ? vsteps / s.wall_s : 0.0;
+  s.us_per_vehicle_step = vsteps > 0 ? 1e6 * s.wall_s / vsteps : 0.0;
+  s.cpu_us_per_vehicle_step = vsteps > 0 ? 1e6 * s.cpu_s / vsteps : 0.0;
+  s.profile = world_->profile();
+  s.telemetry_s = 1e-9 * static_cast<double>(telemetry_ns_);
+  if (a0 >= 0) {
+    s.allocations_in_loop = a1 - a0;
+    s.allocations_in_steady_state = a_steady >= 0 ? a1 - a_steady : 0;
+  }
+  // memory
+  s.rss_before_MiB = rss_before_MiB_;
+  s.rss_after_MiB = resident_set_MiB();
+  if (s.vehicles > 0) {
+    s.rss_per_vehicle_KiB = (s.rss_after_MiB - rss_before_MiB_) * 1024.0 / s.vehicles;
+    s.heap_per_vehicle_KiB = (heap_in_use_bytes() - heap_before_B_) / 1024.0 / s.vehicles;
+  }
+  // sizeof-based accounting of what every vehicle holds (heap parts measured above)
+  const VehicleDef& def0 = world_->vehicle_def(ids_.front());
+  const size_t children = static_cast<size_t>(5 + def0.plant_def.ring_segments);  // body, 4 arms, ring
+  const size_t shapes = sizeof(btCompoundShape) + 5 * sizeof(btBoxShape) +
+                        static_cast<size_t>(def0.plant_def.ring_segments) * sizeof(btCapsuleShape) +
+                        children * (sizeof(btCompoundShapeChild) + sizeof(btDbvtNode));
+  s.sizeof_per_vehicle = {
+      {"VehicleSnapshot", sizeof(VehicleSnapshot)},
+      {"VehicleDef", sizeof(VehicleDef)},
+      {"VehicleParams x4 (def, slot, plant, stack)", 4 * sizeof(VehicleParams)},
+      {"StackTelemetry (the stack's own)", sizeof(StackTelemetry)},
+      {"btRigidBody", sizeof(btRigidBody)},
+      {"collision shapes (compound, children, its dbvt)", shapes},
+  };
+  for (Track& tr : tracks_)
+    if (tr.failed) s.failures.push_back(tr.failure);
+  s.events_dropped = world_->events_dropped();
+  s.telemetry_hash = hash_;
+  s.world_hash = world_->state_hash();
+  return s;
+}
+
+nlohmann::json StressSummary::to_json() const {
+  using json = nlohmann::json;
+  json stages = json::object();
+  const double steps_d = static_cast<double>(steps);
+  auto stage_row = [&](double total_s) {
+    return json{{"total_s", total_s},
+                {"us_per_step", steps > 0 ? 1e6 * total_s / steps_d : 0.0},
+                {"us_per_vehicle_step", steps > 0 && vehicles > 0 ? 1e6 * total_s / (steps_d * vehicles) : 0.0},
+                {"share_of_wall", wall_s > 0 ? total_s / wall_s : 0.0}};
+  };
+  for (int k = 0; k < kWorldStageCount; ++k) {
+    const WorldStage st = static_cast<WorldStage>(k);
+    stages[to_string(st)] = stage_row(profile.estimate_s(st));
+  }
+  json stack_stages = json::object();
+  for (int k = 0; k < StackStageTimes::kCount; ++k) stack_stages[stack_stage_name(k)] = stage_row(profile.estimate_stack_s(k));
+  stages["stack_stages"] = stack_stages;
+  stages["telemetry"] = stage_row(telemetry_s);
+  json fails = json::array();
+  for (const VehicleFailure& f : failures) {
+    fails.push_back({{"vehicle", f.vehicle},
+                     {"first_t_s", f.first_t_s},
+                     {"non_finite_ticks", f.non_finite},
+                     {"bad_measurement_ticks", f.bad_measurement},
+                     {"split_fallback_ticks", f.split_fallback},
+                     {"mixer_saturated_ticks", f.mixer_saturated},
+                     {"tilt_limited_ticks", f.tilt_limited},
+                     {"pose_invalid_ticks", f.pose_invalid}});
+  }
+  return json{
+      {"config",
+       {{"vehicles", vehicles},
+        {"avatars", avatars},
+        {"threads", threads},
+        {"seed", seed},
+        {"physics_rate_Hz", physics_dt_s > 0 ? 1.0 / physics_dt_s : 0.0},
+        {"control_rate_Hz", control_rate_Hz}}},
+      {"sim_s", sim_s},
+      {"steps", steps},
+      {"speed",
+       {{"wall_s", wall_s},
+        {"cpu_s", cpu_s},
+        {"setup_s", setup_s},
+        {"real_time_factor", real_time_factor},
+        {"vehicle_steps_per_s", vehicle_steps_per_s},
+        {"us_per_vehicle_step", us_per_vehicle_step},
+        {"cpu_us_per_vehicle_step", cpu_us_per_vehicle_step},
+        {"load_average_1min", load_average_1min},
+        {"profiled_steps", profile.sampled_steps}}},
+      {"stages", stages},
+      {"memory",
+       {{"rss_before_MiB", rss_before_MiB},
+        {"rss_after_MiB", rss_after_MiB},
+        {"rss_per_vehicle_KiB", rss_per_vehicle_KiB},
+        {"heap_per_vehicle_KiB", heap_per_vehicle_KiB},
+        {"sizeof_bytes", sizeof_per_vehicle}}},
+      {"allocations", {{"in_loop", allocations_in_loop}, {"after_first_second", allocations_in_steady_state}}},
+      {"counts",
+       {{"contacts", contacts},
+        {"contacts_vehicle_vehicle", contacts_vehicle_vehicle},
+        {"contacts_avatar", contacts_avatar},
+        {"contacts_ground", contacts_ground},
+        {"button_presses", button_presses},
+        {"avatar_actions", avatar_actions},
+        {"events", events},
+        {"events_dropped", events_dropped},
+        {"control_ticks", control_ticks}}},
+      {"failures", fails},
+      {"telemetry_hash", hex64(telemetry_hash)},
+      {"world_hash", hex64(world_hash)}};
+}
+
+}  // namespace phui

@@ -1,0 +1,88 @@
+#include "engine/thread_pool.hpp"
+
+#include <algorithm>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+
+namespace phui {
+
+namespace {
+
+inline void cpu_relax() {
+#if defined(__x86_64__) || defined(__i386__)
+  _mm_pause();
+#endif
+}
+
+// Spin iterations before sleeping on the futex: ~10-20 µs of pause instructions. Long
+// enough to catch the next dispatch of a 1 kHz loop that is busy, short enough not to
+// burn a core that other processes (or the caller) need when the world is idle.
+constexpr int kSpinIterations = 4000;
+
+}  // namespace
+
+ThreadPool::ThreadPool(int threads) : threads_(std::clamp(threads, 1, kMaxThreads)) {
+  workers_.reserve(static_cast<size_t>(threads_ - 1));
+  for (int w = 1; w < threads_; ++w) workers_.emplace_back([this, w] { worker_main(w); });
+}
+
+ThreadPool::~ThreadPool() {
+  stop_.store(true, std::memory_order_relaxed);
+  epoch_.fetch_add(1, std::memory_order_release);
+  epoch_.notify_all();
+  for (std::thread& t : workers_) t.join();
+}
+
+void ThreadPool::run(int n, Task task, void* ctx) {
+  // (n, task) => task over the static partition of [0, n); returns when all are done
+  if (n <= 0) return;
+  if (threads_ == 1) {
+    task(ctx, 0, n, 0);
+    return;
+  }
+  task_ = task;
+  ctx_ = ctx;
+  n_ = n;
+  pending_.store(threads_ - 1, std::memory_order_relaxed);
+  epoch_.fetch_add(1, std::memory_order_release);  // publishes task_, ctx_, n_, pending_
+  epoch_.notify_all();
+  const int end0 = begin_of(n, 1, threads_);
+  if (end0 > 0) task(ctx, 0, end0, 0);
+  // wait for the others: spin, then sleep on pending_
+  for (int i = 0; i < kSpinIterations; ++i) {
+    if (pending_.load(std::memory_order_acquire) == 0) return;
+    cpu_relax();
+  }
+  for (int p = pending_.load(std::memory_order_acquire); p != 0; p = pending_.load(std::memory_order_acquire)) {
+    pending_.wait(p, std::memory_order_acquire);
+  }
+}
+
+void ThreadPool::worker_main(int w) {
+  // epochs are counted from 0 (the value at construction), not from what this thread first
+  // reads: a dispatch may be published before the thread has even started
+  uint32_t seen = 0;
+  for (;;) {
+    // wait for the next epoch: spin, then sleep
+    uint32_t now = seen;
+    for (int i = 0; i < kSpinIterations && now == seen; ++i) {
+      cpu_relax();
+      now = epoch_.load(std::memory_order_acquire);
+    }
+    while (now == seen) {
+      epoch_.wait(seen, std::memory_order_acquire);
+      now = epoch_.load(std::memory_order_acquire);
+    }
+    seen = now;
+    if (stop_.load(std::memory_order_relaxed)) return;
+    const int n = n_;
+    const int begin = begin_of(n, w, threads_);
+    const int end = begin_of(n, w + 1, threads_);
+    if (end > begin) task_(ctx_, begin, end, w);
+    if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) pending_.notify_one();
+  }
+}
+
+}  // namespace phui

@@ -1,0 +1,285 @@
+// World benchmarks: real-time factor of one vehicle, cost per vehicle-step for 1…1000
+// hovering vehicles, next to bare Bullet stepping of the same bodies (same compound shapes,
+// same solver settings, same rotor forces, but no ring model, sensors, stack or truth),
+// and heap allocations per step in steady state (global operator new + Bullet's
+// btAlignedAlloc, counted by hooks installed in this binary only).
+//
+//   build-<you>/bench_world                      # all, then the summary table
+//   build-<you>/bench_world --benchmark_filter=Single
+//
+// Targets (reported, not asserted): single vehicle >= 300x real time; our cost per
+// vehicle-step <= 3x bare Bullet.
+#include <benchmark/benchmark.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <new>
+#include <string>
+#include <vector>
+
+#include <time.h>
+
+#include <btBulletDynamicsCommon.h>
+#include <LinearMath/btAlignedAllocator.h>
+
+#include "engine/vehicle_plant.hpp"
+#include "engine/world.hpp"
+
+// ---- allocation counting (this binary only) ---------------------------------------------
+
+namespace {
+std::atomic<uint64_t> g_allocs{0};
+
+void* bt_alloc(size_t size, int alignment) {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  void* p = nullptr;
+  if (posix_memalign(&p, static_cast<size_t>(std::max(alignment, static_cast<int>(sizeof(void*)))), size) != 0) {
+    return nullptr;
+  }
+  return p;
+}
+void bt_free(void* p) { std::free(p); }
+void* bt_alloc_plain(size_t size) {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(size);
+}
+}  // namespace
+
+// GCC pairs the inlined malloc in operator new with the free in operator delete and warns;
+// the pairing is exactly what a replacement allocator does.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(size_t n) {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](size_t n) {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new(size_t n, std::align_val_t a) {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  void* p = nullptr;
+  if (posix_memalign(&p, std::max(static_cast<size_t>(a), sizeof(void*)), n ? n : 1) != 0) throw std::bad_alloc();
+  return p;
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
+void operator delete[](void* p, size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, size_t, std::align_val_t) noexcept { std::free(p); }
+void* operator new(size_t n, const std::nothrow_t&) noexcept {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(n ? n : 1);
+}
+void* operator new[](size_t n, const std::nothrow_t&) noexcept {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(n ? n : 1);
+}
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
+
+namespace phui {
+namespace {
+
+constexpr double kSpacing_m = 2.0;  // grid spacing: no two vehicles touch
+
+// Thread CPU time: the development machine has 2 cores shared by several builds, so wall
+// time mostly measures the other processes. Both are reported; the table uses CPU time.
+double cpu_s() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+Vec3 grid_position(int i, int n) {
+  const int side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
+  return Vec3(kSpacing_m * (i % side), kSpacing_m * (i / side), 1.5);
+}
+
+VehicleDef hover_def(int i, int n, SensorMode sensors) {
+  VehicleDef d;
+  d.name = "v" + std::to_string(i);
+  d.p_W_m = grid_position(i, n);
+  d.trajectory.position_W_m = d.p_W_m;
+  d.sensors.mode = sensors;
+  // the default geofence is a 10 m box: the grid of 1000 vehicles is 64 m wide
+  d.nominal.admittance.geofence.min_W_m = Vec3(-1000.0, -1000.0, 0.0);
+  d.nominal.admittance.geofence.max_W_m = Vec3(1000.0, 1000.0, 10.0);
+  return d;
+}
+
+struct Row {
+  double ours_us = 0.0;   // per vehicle-step (simulated sensors)
+  double truth_us = 0.0;  // per vehicle-step (exact state: no mocap/IMU/estimator)
+  double bare_us = 0.0;
+  double allocs_per_step = -1.0;
+  double rtf = 0.0;
+};
+std::map<int, Row>& table() {
+  static std::map<int, Row> t;
+  return t;
+}
+double g_single_rtf_truth = 0.0, g_single_rtf_sim = 0.0;
+
+// ---- ours -------------------------------------------------------------------------------
+
+void run_world(benchmark::State& state, int n, SensorMode sensors, bool record, bool record_truth = false) {
+  WorldDef wd;
+  wd.reserve_vehicles = n;
+  World w(wd);
+  for (int i = 0; i < n; ++i) {
+    if (!w.add_vehicle(hover_def(i, n, sensors))) {
+      state.SkipWithError("add_vehicle failed");
+      return;
+    }
+  }
+  w.step_for(0.5);  // warm up: pools, pair caches, estimator buffers
+  // steady-state allocations over 200 steps
+  const uint64_t a0 = g_allocs.load();
+  for (int k = 0; k < 200; ++k) w.step();
+  const double allocs_per_step = static_cast<double>(g_allocs.load() - a0) / 200.0;
+
+  int64_t steps = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = cpu_s();
+  for (auto _ : state) {
+    w.step();
+    ++steps;
+  }
+  const double cpu = cpu_s() - c0;
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double sim_s = steps * w.dt_s();
+  const double vsteps = static_cast<double>(steps) * n;
+  state.counters["rtf_cpu"] = sim_s / cpu;
+  state.counters["rtf_wall"] = sim_s / wall_s;
+  state.counters["us_per_vehicle_step_cpu"] = 1e6 * cpu / vsteps;
+  state.counters["allocs_per_step"] = allocs_per_step;
+  state.counters["vehicle_steps_per_cpu_s"] = vsteps / cpu;
+  if (record_truth) table()[n].truth_us = 1e6 * cpu / vsteps;
+  if (record) {
+    Row& r = table()[n];
+    r.ours_us = 1e6 * cpu / vsteps;
+    r.allocs_per_step = allocs_per_step;
+    r.rtf = sim_s / cpu;
+  }
+}
+
+void BM_SingleVehicle_TruthSensing(benchmark::State& state) {
+  run_world(state, 1, SensorMode::Truth, false);
+  g_single_rtf_truth = state.counters["rtf_cpu"];
+}
+void BM_SingleVehicle_SimulatedSensors(benchmark::State& state) {
+  run_world(state, 1, SensorMode::Simulated, false);
+  g_single_rtf_sim = state.counters["rtf_cpu"];
+}
+void BM_WorldHover(benchmark::State& state) {
+  run_world(state, static_cast<int>(state.range(0)), SensorMode::Simulated, true);
+}
+void BM_WorldHoverExactState(benchmark::State& state) {
+  run_world(state, static_cast<int>(state.range(0)), SensorMode::Truth, false, true);
+}
+
+// ---- bare Bullet ------------------------------------------------------------------------
+
+// The same bodies (VehiclePlant's compound shapes, mass, inertia) in a plain Bullet world
+// with the World's solver settings, stepped with the hover rotor wrench applied before each
+// step: what the physics alone costs.
+void BM_BareBullet(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  btDefaultCollisionConfiguration config;
+  btCollisionDispatcher dispatcher(&config);
+  btDbvtBroadphase broadphase;
+  btSequentialImpulseConstraintSolver solver;
+  btDiscreteDynamicsWorld world(&dispatcher, &broadphase, &solver, &config);
+  world.setGravity(btVector3(0, 0, -kGravity_mps2));
+  world.getSolverInfo().m_numIterations = 10;
+  world.getSolverInfo().m_solverMode = SOLVER_USE_WARMSTARTING | SOLVER_SIMD | SOLVER_USE_2_FRICTION_DIRECTIONS;
+  world.getDispatchInfo().m_deterministicOverlappingPairs = true;
+  world.setForceUpdateAllAabbs(false);
+  btBoxShape ground_shape(btVector3(500, 500, 0.5));
+  btRigidBody::btRigidBodyConstructionInfo gi(0.0, nullptr, &ground_shape);
+  gi.m_startWorldTransform.setIdentity();
+  gi.m_startWorldTransform.setOrigin(btVector3(0, 0, -0.5));
+  btRigidBody ground(gi);
+  world.addRigidBody(&ground);
+
+  const VehicleParams p = default_vehicle_params();
+  std::vector<std::unique_ptr<VehiclePlant>> plants;
+  plants.reserve(n);
+  for (int i = 0; i < n; ++i) {
+    plants.push_back(std::make_unique<VehiclePlant>(p, PlantDef{}, grid_position(i, n), Mat3::Identity(),
+                                                    Vec3::Zero(), Vec3::Zero(), kGravity_mps2, 0.001));
+    world.addRigidBody(plants.back()->body());
+  }
+  auto step = [&] {
+    for (auto& pl : plants) {
+      btRigidBody* b = pl->body();
+      const RotorWrench rw = pl->rotor_wrench(Vec3::Zero(), Mat3::Identity(), Vec3::Zero(), Vec3::Zero(),
+                                              Vec3::Zero(), std::numeric_limits<double>::quiet_NaN());
+      const btMatrix3x3& R = b->getWorldTransform().getBasis();
+      b->applyCentralForce(R.getColumn(2) * rw.thrust_N);
+      b->applyTorque(R * btVector3(rw.torque_B_Nm.x(), rw.torque_B_Nm.y(), rw.torque_B_Nm.z()));
+    }
+    world.stepSimulation(0.001, 0);
+  };
+  for (int k = 0; k < 500; ++k) step();
+  int64_t steps = 0;
+  const double c0 = cpu_s();
+  for (auto _ : state) {
+    step();
+    ++steps;
+  }
+  const double cpu = cpu_s() - c0;
+  const double vsteps = static_cast<double>(steps) * n;
+  state.counters["us_per_vehicle_step_cpu"] = 1e6 * cpu / vsteps;
+  state.counters["vehicle_steps_per_cpu_s"] = vsteps / cpu;
+  table()[n].bare_us = 1e6 * cpu / vsteps;
+  for (auto& pl : plants) world.removeRigidBody(pl->body());
+  world.removeRigidBody(&ground);
+}
+
+BENCHMARK(BM_SingleVehicle_TruthSensing)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SingleVehicle_SimulatedSensors)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WorldHover)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WorldHoverExactState)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_BareBullet)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace phui
+
+int main(int argc, char** argv) {
+  btAlignedAllocSetCustomAligned(bt_alloc, bt_free);
+  btAlignedAllocSetCustom(bt_alloc_plain, bt_free);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+
+  using phui::table;
+  if (!table().empty()) {
+    std::printf("\nWorld vs bare Bullet: 1 kHz physics, stacks at 500 Hz, simulated mocap + IMU + estimator,\n"
+                "hovering 2 m apart; thread CPU time per vehicle-step; RTF = simulated s per CPU s\n");
+    std::printf("%6s  %16s  %16s  %7s  %10s  %12s  %18s  %11s\n", "N", "ours us/veh-step", "bare us/veh-step",
+                "ratio", "RTF (x)", "allocs/step", "exact-state us/v-s", "exact ratio");
+    for (const auto& [n, r] : table()) {
+      std::printf("%6d  %16.3f  %16.3f  %7.2f  %10.1f  %12.2f  %18.3f  %11.2f\n", n, r.ours_us, r.bare_us,
+                  r.bare_us > 0.0 ? r.ours_us / r.bare_us : 0.0, r.rtf, r.allocs_per_step, r.truth_us,
+                  r.bare_us > 0.0 ? r.truth_us / r.bare_us : 0.0);
+    }
+  }
+  if (phui::g_single_rtf_truth > 0.0 || phui::g_single_rtf_sim > 0.0) {
+    std::printf("single vehicle real-time factor (CPU): %.0fx (exact state), %.0fx (simulated mocap + IMU + estimator); target >= 300x\n",
+                phui::g_single_rtf_truth, phui::g_single_rtf_sim);
+  }
+  return 0;
+}

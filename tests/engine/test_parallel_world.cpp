@@ -1,0 +1,193 @@
+// Parallel stepping: the World's per-vehicle work on its thread pool gives bit-identical
+// results for any thread count, and the pool's static partition is what it claims.
+//  - ThreadPool: every item visited exactly once per dispatch, by the worker the static
+//    partition names, over thousands of back-to-back dispatches (a missed wake-up or a
+//    stale epoch would lose or repeat items).
+//  - A crowded stress world (hovering, circling and crossing vehicles that bump, avatars
+//    pushing, impacting and pulling) stepped with 1, 2 and 3 threads: the telemetry hash
+//    (every deterministic signal at every telemetry tick, plus every event) and the world
+//    hash are equal. The run must really contain vehicle-vehicle and avatar contacts and
+//    button presses, otherwise the contact/ring/event paths would not be compared.
+//  - More ring contacts in one step than the per-vehicle buffer holds (a vehicle with a thin
+//    body resting flat on its ring): the overflow path is exercised; the ring carries the
+//    weight vertically, which the buttons (in-plane supports) do not feel.
+//  - Profiling (sampled stage timing) changes no output; its deterministic counters match.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <vector>
+
+#include "engine/stress_world.hpp"
+#include "engine/thread_pool.hpp"
+#include "engine/world.hpp"
+
+namespace phui {
+namespace {
+
+// ---- thread pool ---------------------------------------------------------------------
+
+struct VisitLog {
+  std::vector<std::atomic<int>> visits;
+  std::vector<std::atomic<int>> worker;
+  std::atomic<int> bad_worker{0};
+  int threads = 1;
+  explicit VisitLog(int n, int t) : visits(static_cast<size_t>(n)), worker(static_cast<size_t>(n)), threads(t) {}
+};
+
+void visit(void* ctx, int begin, int end, int w) {
+  auto& log = *static_cast<VisitLog*>(ctx);
+  const int n = static_cast<int>(log.visits.size());
+  if (begin != ThreadPool::begin_of(n, w, log.threads) || end != ThreadPool::begin_of(n, w + 1, log.threads))
+    log.bad_worker.fetch_add(1);
+  for (int i = begin; i < end; ++i) {
+    log.visits[static_cast<size_t>(i)].fetch_add(1);
+    log.worker[static_cast<size_t>(i)].store(w);
+  }
+}
+
+TEST(ThreadPool, StaticPartitionVisitsEveryItemOnceOnItsWorker) {
+  for (int threads = 1; threads <= 4; ++threads) {
+    ThreadPool pool(threads);
+    ASSERT_EQ(pool.size(), threads);
+    for (int n : {0, 1, 2, 3, 5, 7, 64, 1001}) {
+      VisitLog log(n, threads);
+      const int rounds = n > 100 ? 20 : 200;
+      for (int r = 0; r < rounds; ++r) pool.run(n, &visit, &log);
+      EXPECT_EQ(log.bad_worker.load(), 0) << threads << " threads, n = " << n;
+      for (int i = 0; i < n; ++i) {
+        ASSERT_EQ(log.visits[static_cast<size_t>(i)].load(), rounds) << "item " << i << " of " << n;
+        // the worker is a pure function of (i, n, T)
+        const int w = log.worker[static_cast<size_t>(i)].load();
+        EXPECT_GE(i, ThreadPool::begin_of(n, w, threads));
+        EXPECT_LT(i, ThreadPool::begin_of(n, w + 1, threads));
+      }
+    }
+  }
+}
+
+TEST(ThreadPool, ClampsThreadCount) {
+  EXPECT_EQ(ThreadPool(0).size(), 1);
+  EXPECT_EQ(ThreadPool(-3).size(), 1);
+  EXPECT_EQ(ThreadPool(1000).size(), ThreadPool::kMaxThreads);
+}
+
+// ---- world -----------------------------------------------------------------------------
+
+TEST(ParallelWorld, RejectsBadThreadCount) {
+  WorldDef d;
+  d.threads = 0;
+  EXPECT_EQ(validate_world_def(d), "world.threads: must be in [1, 64] (got 0)");
+  EXPECT_THROW(World{d}, std::invalid_argument);
+  d.threads = 65;
+  EXPECT_NE(validate_world_def(d).find("world.threads"), std::string::npos);
+}
+
+StressConfig crowded(int threads) {
+  StressConfig c;
+  c.vehicles = 12;  // 4 columns: 3 crossing pairs, 3 circling, 3 hovering
+  c.avatars = 3;
+  c.duration_s = 3.0;
+  c.threads = threads;
+  c.seed = 11;
+  c.spacing_m = 1.5;  // the crossing pairs' rings meet after ~2.2 s
+  c.profile_every = 0;
+  return c;
+}
+
+StressSummary run_stress(const StressConfig& c) {
+  Result<Scenario> sc = make_stress_scenario(c);
+  EXPECT_TRUE(sc.ok()) << sc.error();
+  Result<std::unique_ptr<StressRunner>> r = StressRunner::create(sc.value(), c);
+  EXPECT_TRUE(r.ok()) << r.error();
+  return r.value()->run();
+}
+
+TEST(ParallelWorld, TelemetryIdenticalFor1To3Threads) {
+  const StressSummary one = run_stress(crowded(1));
+  // the run must exercise every path that the threads could disturb
+  EXPECT_GT(one.contacts_vehicle_vehicle, 0) << "the crossing pairs never bumped";
+  EXPECT_GT(one.contacts_avatar, 0) << "no avatar touched a vehicle";
+  EXPECT_GT(one.button_presses, 0);
+  EXPECT_GT(one.avatar_actions, 0);
+  EXPECT_EQ(one.threads, 1);
+  for (int threads : {2, 3}) {
+    const StressSummary many = run_stress(crowded(threads));
+    EXPECT_EQ(many.threads, threads);
+    EXPECT_EQ(many.telemetry_hash, one.telemetry_hash) << threads << " threads";
+    EXPECT_EQ(many.world_hash, one.world_hash) << threads << " threads";
+    EXPECT_EQ(many.events, one.events);
+    EXPECT_EQ(many.contacts, one.contacts);
+    EXPECT_EQ(many.button_presses, one.button_presses);
+  }
+}
+
+TEST(ParallelWorld, ProfilingChangesNoOutput) {
+  StressConfig c = crowded(2);
+  c.duration_s = 0.5;
+  const StressSummary plain = run_stress(c);
+  c.profile_every = 3;
+  const StressSummary profiled = run_stress(c);
+  EXPECT_EQ(profiled.telemetry_hash, plain.telemetry_hash);
+  EXPECT_EQ(profiled.world_hash, plain.world_hash);
+  // deterministic counters: steps s (counted before the step) with s % 3 == 0 are timed;
+  // the stacks (500 Hz, added at step 0) tick when s + 1 is even
+  const int64_t steps = profiled.steps;
+  int64_t sampled = 0, ticking = 0;
+  for (int64_t s = 0; s < steps; ++s) {
+    if (s % 3 != 0) continue;
+    ++sampled;
+    if ((s + 1) % 2 == 0) ++ticking;
+  }
+  EXPECT_EQ(profiled.profile.steps, steps);
+  EXPECT_EQ(profiled.profile.sampled_steps, sampled);
+  EXPECT_EQ(profiled.profile.stack.ticks, ticking * profiled.vehicles);
+  EXPECT_EQ(plain.profile.sampled_steps, 0);
+}
+
+TEST(ParallelWorld, RingContactsBeyondTheBufferOnAFlatRing) {
+  // A disarmed vehicle whose central body and arms are thinner than the ring tube rests flat on its
+  // ring: all 32 ring capsules touch the ground (more contact points than the per-vehicle
+  // buffer of 32). Its weight is carried vertically by the ring; the buttons support the
+  // ring in its plane only, so they feel (almost) nothing.
+  auto run = [](int threads) {
+    WorldDef wd;
+    wd.threads = threads;
+    World w(wd);
+    VehicleDef d;
+    d.name = "flat";
+    d.armed = false;
+    d.sensors.mode = SensorMode::Truth;
+    d.plant_def.body_half_extents_m = Vec3(0.09, 0.09, 0.004);  // thinner than the tube (0.01)
+    d.plant_def.arm_half_width_m = 0.004;                        // the arms too
+    d.plant_def.start_rotors_at_hover = false;
+    d.p_W_m = Vec3(0.0, 0.0, d.nominal.ring.tube_radius_m + 0.002);
+    const VehicleId id = w.add_vehicle(d).value();
+    // a second vehicle so that two threads both have work
+    VehicleDef other;
+    other.name = "hover";
+    other.p_W_m = Vec3(3.0, 0.0, 1.0);
+    other.trajectory.position_W_m = other.p_W_m;
+    w.add_vehicle(other);
+    int max_points = 0;
+    for (int k = 0; k < 1000; ++k) {
+      w.step();
+      const VehicleSnapshot& s = w.vehicle(id);
+      max_points = std::max(max_points, s.n_contacts + s.contacts_not_listed);
+    }
+    const VehicleSnapshot& s = w.vehicle(id);
+    const double weight = d.nominal.mass_kg * kGravity_mps2;
+    EXPECT_GT(max_points, 32) << "the buffer overflow path was not exercised";
+    // at rest: the contact forces (all with the ground) balance the weight
+    EXPECT_NEAR(s.phys_true.F_W_N.z(), weight, 0.01 * weight);
+    EXPECT_LT(s.v_W_mps.norm(), 1e-3);
+    for (int i = 0; i < s.n_sensors; ++i) EXPECT_LT(s.ring_force_N[i], 0.05) << "sensor " << i + 1;
+    for (int i = 0; i < s.n_sensors; ++i) EXPECT_FALSE(s.ring_reading[i].active);
+    return w.state_hash();
+  };
+  const uint64_t h1 = run(1);
+  EXPECT_EQ(run(2), h1);
+}
+
+}  // namespace
+}  // namespace phui

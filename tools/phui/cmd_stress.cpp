@@ -1,0 +1,240 @@
+// phui stress: many ring-equipped vehicles and a crowd pushing them, headless, measured.
+// (options) => (progress on stderr; summary on stdout: speed, time per stage, memory per
+//   vehicle, allocations, contacts, button presses, stack failures, hashes; --out FILE:
+//   the same as JSON; exit 0, 1 when a vehicle went non-finite or its stack saw a bad
+//   measurement, 2 on bad usage)
+//
+//   phui stress --vehicles 1000 --threads 2 --duration 10 --out stress.json
+//   phui stress --vehicles 100 --avatars 20 --seed 7
+//   phui stress --scenario configs/scenarios/multi-uav.json --vehicles 50 --dump-scenario s.json
+//
+// The world is engine/stress_world.hpp's (grid of hovering, circling and crossing vehicles,
+// avatars pushing at random). Heap allocations are counted by the phui binary's operator
+// new (alloc_counter.cpp; a relaxed atomic increment) and Bullet's btAlignedAlloc hook.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <new>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <LinearMath/btAlignedAllocator.h>
+
+#include "engine/scenario.hpp"
+#include "engine/stress_world.hpp"
+#include "tools/phui/alloc_counter.hpp"
+#include "tools/phui/cli_command.hpp"
+
+namespace {
+// Bullet's allocator, counted with the same counter as operator new (alloc_counter.cpp)
+void* bt_alloc(size_t n) {
+  phui::cli::count_allocation();
+  return std::malloc(n);
+}
+void bt_free(void* p) { std::free(p); }
+}  // namespace
+
+namespace phui::cli {
+namespace {
+
+std::string fmt_duration(double s) {
+  if (!std::isfinite(s)) return "?";
+  char buf[32];
+  if (s < 60.0) std::snprintf(buf, sizeof buf, "%.1f s", s);
+  else std::snprintf(buf, sizeof buf, "%d min %02d s", static_cast<int>(s / 60.0), static_cast<int>(std::fmod(s, 60.0)));
+  return buf;
+}
+
+void print_progress(const StressProgress& p, bool tty, double& next_decile) {
+  const double fraction = p.duration_s > 0 ? p.t_s / p.duration_s : 1.0;
+  const double rtf = p.wall_s > 0 ? p.t_s / p.wall_s : 0.0;
+  const double eta = rtf > 0 ? (p.duration_s - p.t_s) / rtf : NAN;
+  char line[160];
+  std::snprintf(line, sizeof line, "t = %7.2f / %.2f s (%3.0f %%)  %6.2fx real time  ETA %s", p.t_s, p.duration_s,
+                100.0 * fraction, rtf, fmt_duration(eta).c_str());
+  if (tty) {
+    std::fprintf(stderr, "\r%-78s", line);
+    if (fraction >= 1.0) std::fputc('\n', stderr);
+    std::fflush(stderr);
+  } else if (fraction >= next_decile - 1e-9) {
+    std::fprintf(stderr, "%s\n", line);
+    while (next_decile <= fraction + 1e-9) next_decile += 0.1;
+  }
+}
+
+void print_summary(const StressSummary& s) {
+  std::printf("stress: %d vehicles, %d avatars, %d thread%s, seed %llu, physics %.0f Hz, stack %.0f Hz\n", s.vehicles,
+              s.avatars, s.threads, s.threads == 1 ? "" : "s", static_cast<unsigned long long>(s.seed),
+              s.physics_dt_s > 0 ? 1.0 / s.physics_dt_s : 0.0, s.control_rate_Hz);
+  std::printf("  %.2f s simulated (%lld steps) in %.2f s wall: %.3fx real time, %.3g vehicle-steps/s, "
+              "%.2f us wall / %.2f us CPU per vehicle-step (load average %.2f; setup %.2f s)\n\n",
+              s.sim_s, static_cast<long long>(s.steps), s.wall_s, s.real_time_factor, s.vehicle_steps_per_s,
+              s.us_per_vehicle_step, s.cpu_us_per_vehicle_step, s.load_average_1min, s.setup_s);
+  const double steps = static_cast<double>(s.steps), vsteps = steps * s.vehicles;
+  if (s.profile.sampled_steps > 0) {
+    std::printf("  %-34s %12s %18s %8s\n", "stage", "us/step", "us/vehicle-step", "share of wall");
+    auto row = [&](const std::string& name, double total_s) {
+      std::printf("  %-34s %12.1f %18.3f %7.1f%%\n", name.c_str(), 1e6 * total_s / steps, 1e6 * total_s / vsteps,
+                  s.wall_s > 0 ? 100.0 * total_s / s.wall_s : 0.0);
+    };
+    for (int k = 0; k < kWorldStageCount; ++k) {
+      const WorldStage st = static_cast<WorldStage>(k);
+      std::string name = to_string(st);
+      if (st == WorldStage::Physics) name += " (Bullet step)";
+      if (st == WorldStage::Contacts) name += " (manifolds, calling thread)";
+      if (st == WorldStage::Vehicles) name += " (parallel section, wall)";
+      if (st == WorldStage::Ring) name = "  contacts -> ring model, sensor";
+      if (st == WorldStage::Truth) name = "  truth";
+      if (st == WorldStage::Sensors) name = "  sensors (IMU, mocap)";
+      if (st == WorldStage::Estimator) name = "  state estimator";
+      if (st == WorldStage::Stack) name = "  stack (+ telemetry copy)";
+      row(name, s.profile.estimate_s(st));
+      if (st == WorldStage::Stack) {
+        for (int j = 0; j < StackStageTimes::kCount; ++j)
+          row(std::string("    ") + stack_stage_name(j), s.profile.estimate_stack_s(j));
+      }
+    }
+    row("telemetry (rows read + hashed)", s.telemetry_s);
+    std::printf("  (per-vehicle stages are summed over %d worker%s; timed on %lld of %lld steps)\n\n", s.threads,
+                s.threads == 1 ? "" : "s", static_cast<long long>(s.profile.sampled_steps),
+                static_cast<long long>(s.profile.steps));
+  }
+  std::printf("  memory: %.1f KiB RSS per vehicle, %.1f KiB heap per vehicle (RSS %.1f -> %.1f MiB)\n",
+              s.rss_per_vehicle_KiB, s.heap_per_vehicle_KiB, s.rss_before_MiB, s.rss_after_MiB);
+  if (s.allocations_in_loop >= 0)
+    std::printf("  heap allocations while stepping: %lld (after the first second: %lld)\n",
+                static_cast<long long>(s.allocations_in_loop), static_cast<long long>(s.allocations_in_steady_state));
+  std::printf("  contacts began: %lld (vehicle-vehicle %lld, avatar %lld, ground %lld), button presses %lld, "
+              "avatar actions %lld, events %lld (dropped %llu)\n",
+              static_cast<long long>(s.contacts), static_cast<long long>(s.contacts_vehicle_vehicle),
+              static_cast<long long>(s.contacts_avatar), static_cast<long long>(s.contacts_ground),
+              static_cast<long long>(s.button_presses), static_cast<long long>(s.avatar_actions),
+              static_cast<long long>(s.events), static_cast<unsigned long long>(s.events_dropped));
+  if (s.failures.empty()) {
+    std::printf("  stack failures: none\n");
+  } else {
+    std::printf("  stack failures: %zu vehicle%s (ticks with NaN / bad measurement / split fallback / mixer "
+                "saturation):\n",
+                s.failures.size(), s.failures.size() == 1 ? "" : "s");
+    size_t shown = 0;
+    for (const VehicleFailure& f : s.failures) {
+      if (++shown > 20) {
+        std::printf("    ... and %zu more (see --out)\n", s.failures.size() - 20);
+        break;
+      }
+      std::printf("    %-10s from t = %.3f s: %lld / %lld / %lld / %lld\n", f.vehicle.c_str(), f.first_t_s,
+                  static_cast<long long>(f.non_finite), static_cast<long long>(f.bad_measurement),
+                  static_cast<long long>(f.split_fallback), static_cast<long long>(f.mixer_saturated));
+    }
+  }
+  std::printf("  telemetry hash %016llx, world hash %016llx\n", static_cast<unsigned long long>(s.telemetry_hash),
+              static_cast<unsigned long long>(s.world_hash));
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"Stress test: N ring-equipped vehicles (hover, circle, crossing) and M avatars pushing them at random, "
+               "headless; prints speed, time per stage, memory, contacts and stack failures.",
+               "phui stress"};
+  StressConfig c;
+  std::string scenario_path, out_path, dump_path;
+  bool quiet = false;
+  app.add_option("--vehicles,-n", c.vehicles, "number of vehicles")->capture_default_str();
+  app.add_option("--avatars,-m", c.avatars, "number of avatars pushing them")->capture_default_str();
+  app.add_option("--duration", c.duration_s, "simulated seconds")->capture_default_str();
+  app.add_option("--threads,-j", c.threads, "threads for the per-vehicle work (results are identical for any)")
+      ->capture_default_str();
+  CLI::Option* seed_opt = app.add_option("--seed", c.seed, "world seed (noise, avatar scripts)")->capture_default_str();
+  app.add_option("--scenario", scenario_path,
+                 "template scenario: its world, first vehicle and first avatar are replicated");
+  app.add_option("--out", out_path, "write the summary as JSON");
+  app.add_option("--control-rate", c.control_rate_Hz, "stack rate [Hz]")->capture_default_str();
+  CLI::Option* dt_opt = app.add_option("--physics-rate", c.physics_dt_s, "physics rate [Hz] (default 1000)");
+  app.add_option("--spacing", c.spacing_m, "grid cell [m]")->capture_default_str();
+  app.add_option("--profile-every", c.profile_every, "time 1 step in K stage by stage (0: off)")->capture_default_str();
+  app.add_option("--dump-scenario", dump_path, "write the generated world as a scenario file (phui run can run it)");
+  app.add_flag("--quiet", quiet, "no progress");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (*dt_opt) {
+    if (!(c.physics_dt_s > 0.0) || !std::isfinite(c.physics_dt_s)) {
+      std::fprintf(stderr, "--physics-rate: must be > 0 Hz (got %g)\n", c.physics_dt_s);
+      return 2;
+    }
+    c.physics_dt_s = 1.0 / c.physics_dt_s;
+    c.physics_dt_given = true;
+  }
+  c.seed_given = scenario_path.empty() || *seed_opt;
+  c.progress_interval_s = std::max(0.05, c.duration_s / 200.0);
+  if (std::string e = validate_stress_config(c); !e.empty()) {
+    std::fprintf(stderr, "phui stress: --%s\n", e.c_str());
+    return 2;
+  }
+
+  // count allocations (operator new above, and Bullet's allocator) from here on
+  btAlignedAllocSetCustom(bt_alloc, bt_free);
+  set_alloc_counter(allocation_count);
+
+  std::optional<Scenario> base;
+  if (!scenario_path.empty()) {
+    Result<Scenario> loaded = load_scenario(scenario_path);
+    if (!loaded) {
+      std::fprintf(stderr, "%s\n", loaded.error().c_str());
+      return 2;
+    }
+    if (loaded.value().vehicles.empty()) {
+      std::fprintf(stderr, "%s: vehicles: the template needs at least one vehicle\n", scenario_path.c_str());
+      return 2;
+    }
+    base = std::move(loaded.value());
+  }
+  Result<Scenario> scenario = make_stress_scenario(c, base ? &*base : nullptr);
+  if (!scenario) {
+    std::fprintf(stderr, "phui stress: %s\n", scenario.error().c_str());
+    return 2;
+  }
+  if (!dump_path.empty()) {
+    std::ofstream f(dump_path);
+    f << scenario_to_json(scenario.value()).dump(1) << "\n";
+    if (!f) {
+      std::fprintf(stderr, "--dump-scenario %s: cannot write\n", dump_path.c_str());
+      return 2;
+    }
+  }
+  if (!quiet) std::fprintf(stderr, "building %d vehicles and %d avatars...\n", c.vehicles, c.avatars);
+  Result<std::unique_ptr<StressRunner>> runner = StressRunner::create(scenario.value(), c);
+  if (!runner) {
+    std::fprintf(stderr, "%s\n", runner.error().c_str());
+    return 2;
+  }
+  const bool tty = isatty(STDERR_FILENO) == 1;
+  double next_decile = 0.1;
+  const StressSummary& s = runner.value()->run([&](const StressProgress& p) {
+    if (!quiet) print_progress(p, tty, next_decile);
+  });
+  print_summary(s);
+  if (!out_path.empty()) {
+    std::ofstream f(out_path);
+    f << s.to_json().dump(1) << "\n";
+    if (!f) {
+      std::fprintf(stderr, "--out %s: cannot write\n", out_path.c_str());
+      return 2;
+    }
+    std::printf("  summary: %s\n", out_path.c_str());
+  }
+  for (const VehicleFailure& f : s.failures)
+    if (f.non_finite > 0 || f.bad_measurement > 0) return 1;
+  return 0;
+}
+
+const CliRegistration kRegistration{"stress", "many vehicles and avatars headless: speed, stage times, memory, failures",
+                                    run};
+
+}  // namespace
+}  // namespace phui::cli
