@@ -166,7 +166,10 @@ std::string JsonFields::choice(std::string_view key,
       if (v.get_ref<const std::string&>() == c) return std::string(c);
   }
   std::string list;
-  for (auto c : choices) list += (list.empty() ? "" : ", ") + ("\"" + std::string(c) + "\"");
+  for (auto c : choices) {
+    if (!list.empty()) list.append(", ");
+    list.append("\"").append(c).append("\"");
+  }
   fail(ErrorCode::InvalidField, key, "expected one of " + list + ", got " + describe_json_value(v));
 }
 

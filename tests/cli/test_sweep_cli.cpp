@@ -109,7 +109,7 @@ TEST_F(SweepCli, TwoByTwoRowsDirectoriesAndFailures) {
     EXPECT_TRUE(fs::exists(run_dir / "log.txt"));
     std::ifstream in(run_dir / "input.json");
     const json input = json::parse(in);
-    EXPECT_FALSE(input["vehicles"][0].contains("params")) << "params must be inline";
+    EXPECT_TRUE(input["vehicles"][0]["params"].is_object()) << "params must be inline, not a file reference";
     std::ifstream sm(run_dir / "summary.json");
     EXPECT_EQ(json::parse(sm)["seed"].get<uint64_t>(), seeds[i]);
   }

@@ -69,7 +69,9 @@ describe('PhuiClient handshake and requests', () => {
     const p = client.request({ op: 'set_params', vehicle: 'alpha', params: { admittance: { mu_kg: 0 } } });
     await expect(p).rejects.toBeInstanceOf(ProtocolRefusal);
     await expect(p).rejects.toMatchObject({ code: 'invalid_field', op: 'set_params', message: expect.stringContaining('mu_kg') });
-    expect(server.schemaViolations).toEqual([]);
+    // the schema agrees with the server: mu_kg = 0 is the one thing it flags
+    expect(server.schemaViolations).toHaveLength(1);
+    expect(server.schemaViolations[0]).toContain('admittance/mu_kg must be > 0');
   });
 
   it('reports errors that answer no request (no id) as server_error', async () => {
