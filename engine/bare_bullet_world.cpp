@@ -7,6 +7,7 @@
 
 #include "engine/bullet_convert.hpp"
 #include "engine/vehicle_plant.hpp"
+#include "engine/vehicle_shape.hpp"
 
 namespace phui {
 
@@ -18,6 +19,7 @@ struct BareBulletWorld::Impl {
   btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
   std::unique_ptr<btBoxShape> ground_shape;
   std::unique_ptr<btRigidBody> ground;
+  VehicleShapeCache shapes;  // shared like the World's (same bodies, same shapes)
   std::vector<std::unique_ptr<VehiclePlant>> plants;
   double dt = 0.001;
   bool has_ground = true;
@@ -58,7 +60,7 @@ BareBulletWorld::BareBulletWorld(const WorldDef& def, const std::vector<VehicleD
   for (const VehicleDef& v : vehicles) {
     const VehicleParams& P = v.plant ? *v.plant : v.nominal;
     auto plant = std::make_unique<VehiclePlant>(P, v.plant_def, v.p_W_m, v.R_WB, v.v_W_mps, v.omega_B_radps,
-                                                std::max(g, 1e-9), def.physics_dt_s);
+                                                std::max(g, 1e-9), def.physics_dt_s, m.shapes.get(P, v.plant_def));
     w.addRigidBody(plant->body(), 1 << 6, (1 << 6) | (1 << 8));
     m.plants.push_back(std::move(plant));
   }

@@ -298,7 +298,9 @@ Result<Scenario> make_stress_scenario(const StressConfig& c, const Scenario* bas
 
 struct StressRunner::Track {
   VehicleId id;
-  std::vector<TelemetrySignal> signals;  // the deterministic ones
+  const std::vector<TelemetrySignal>* signals = nullptr;  // the deterministic ones (shared
+                                                          // by all vehicles with as many
+                                                          // sensors: signal_tables_)
   int64_t k = 0;
   double next_s = 0.0;
   VehicleFailure failure;
@@ -338,8 +340,9 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
   heap_before_B_ = heap_in_use_bytes();
   ids_.reserve(sc.vehicles.size());
   tracks_.reserve(sc.vehicles.size());
-  std::vector<TelemetrySignal> signals;
-  int signals_for = -1;
+  // one signal table per sensor count, shared by the tracks (a copy per vehicle was
+  // ~10 KiB of names and getters each); sized once, so the tracks' pointers stay valid
+  signal_tables_.assign(static_cast<size_t>(kMaxSensors) + 1, {});
   for (size_t i = 0; i < sc.vehicles.size(); ++i) {
     const ScenarioVehicle& v = sc.vehicles[i];
     Result<VehicleId> id = world_->add_vehicle(v.def);
@@ -351,14 +354,13 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
     ids_.push_back(id.value());
     Track tr;
     tr.id = id.value();
-    const int n_sensors = world_->vehicle(id.value()).n_sensors;
-    if (n_sensors != signals_for) {
-      signals.clear();
+    const int n_sensors = std::clamp(world_->vehicle(id.value()).n_sensors, 0, kMaxSensors);
+    std::vector<TelemetrySignal>& table = signal_tables_[static_cast<size_t>(n_sensors)];
+    if (table.empty()) {
       for (TelemetrySignal& s : telemetry_signals(n_sensors))
-        if (!s.wall_clock) signals.push_back(std::move(s));
-      signals_for = n_sensors;
+        if (!s.wall_clock) table.push_back(std::move(s));
     }
-    tr.signals = signals;
+    tr.signals = &table;
     tr.failure.vehicle = v.def.name;
     tracks_.push_back(std::move(tr));
   }
@@ -450,7 +452,7 @@ void StressRunner::after_step() {
     vf.tilt_limited += (f & kFlagTiltLimited) != 0;
     vf.pose_invalid += (f & kFlagPoseInvalid) != 0;
     if (t < tr.next_s - 1e-9) continue;
-    for (const TelemetrySignal& sig : tr.signals) {
+    for (const TelemetrySignal& sig : *tr.signals) {
       const double x = sig(*s);
       fnv_value(hash_, x);
     }
@@ -503,7 +505,8 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
     s.rss_per_vehicle_KiB = (s.rss_after_MiB - rss_before_MiB_) * 1024.0 / s.vehicles;
     s.heap_per_vehicle_KiB = (heap_in_use_bytes() - heap_before_B_) / 1024.0 / s.vehicles;
   }
-  // sizeof-based accounting of what every vehicle holds (heap parts measured above)
+  // sizeof-based accounting of what every vehicle holds (heap parts measured above); the
+  // collision shape is one per geometry, shared by all vehicles (engine/vehicle_shape.hpp)
   const VehicleDef& def0 = world_->vehicle_def(ids_.front());
   const size_t children = static_cast<size_t>(5 + def0.plant_def.ring_segments);  // body, 4 arms, ring
   const size_t shapes = sizeof(btCompoundShape) + 5 * sizeof(btBoxShape) +
@@ -512,10 +515,11 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
   s.sizeof_per_vehicle = {
       {"VehicleSnapshot", sizeof(VehicleSnapshot)},
       {"VehicleDef", sizeof(VehicleDef)},
-      {"VehicleParams x4 (def, slot, plant, stack)", 4 * sizeof(VehicleParams)},
+      {"VehicleParams x3 (def, plant, stack)", 3 * sizeof(VehicleParams)},
       {"StackTelemetry (the stack's own)", sizeof(StackTelemetry)},
       {"btRigidBody", sizeof(btRigidBody)},
-      {"collision shapes (compound, children, its dbvt)", shapes},
+      {"collision shapes (one shared compound per geometry: its size / N)",
+       s.vehicles > 0 ? shapes / static_cast<size_t>(s.vehicles) : shapes},
   };
   for (Track& tr : tracks_)
     if (tr.failed) s.failures.push_back(tr.failure);

@@ -47,6 +47,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/scenario.hpp"
+#include "engine/telemetry_signals.hpp"
 #include "engine/world.hpp"
 #include "engine/world_profile.hpp"
 #include "vehicles/result.hpp"
@@ -168,6 +169,7 @@ class StressRunner {
   std::vector<VehicleId> ids_;
   struct Track;  // per vehicle: telemetry signals, next tick, failures
   std::vector<Track> tracks_;
+  std::vector<std::vector<TelemetrySignal>> signal_tables_;  // [n_sensors] (see setup)
   std::vector<WorldEvent> events_;
   uint64_t hash_ = 0xCBF29CE484222325ull;
   int64_t telemetry_ns_ = 0;

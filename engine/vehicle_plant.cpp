@@ -2,70 +2,29 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "engine/bullet_convert.hpp"
 
 namespace phui {
 
-namespace {
-// thin boxes need a margin below their half extents (Bullet's default 0.04 m would round
-// a 12 mm arm into a fat blob)
-constexpr double kBoxMargin_m = 0.002;
-}  // namespace
-
 VehiclePlant::VehiclePlant(const VehicleParams& params, const PlantDef& def, const Vec3& p_W_m,
                            const Mat3& R_WB, const Vec3& v_W_mps, const Vec3& omega_B_radps,
-                           double gravity_mps2, double physics_dt_s)
+                           double gravity_mps2, double physics_dt_s,
+                           std::shared_ptr<VehicleShape> shape)
     : params_(params), def_(def) {
-  // (params, def) => compound shape in B: body box, arms, ring segments
-  compound_ = std::make_unique<btCompoundShape>(/*enableDynamicAabbTree=*/true,
-                                                5 + def.ring_segments);
-  auto add_child = [this](std::unique_ptr<btCollisionShape> shape, const btTransform& T) {
-    compound_->addChildShape(T, shape.get());
-    children_.push_back(std::move(shape));
-  };
-
-  {
-    auto box = std::make_unique<btBoxShape>(to_bt(def.body_half_extents_m));
-    box->setMargin(kBoxMargin_m);
-    btTransform T;
-    T.setIdentity();
-    add_child(std::move(box), T);
+  // (params, def) => compound shape in B (shared when given)
+  const VehicleShapeKey key = VehicleShapeKey::of(params, def);
+  if (shape && !(shape->key() == key)) {
+    throw std::invalid_argument("VehiclePlant: the shared shape was built for another geometry");
   }
-  for (int i = 0; i < kNumRotors; ++i) {
-    const Vec3 p = params.rotors[i].position_B_m;
-    const double len = std::hypot(p.x(), p.y());
-    auto arm = std::make_unique<btBoxShape>(
-        btVector3(std::max(0.5 * len, def.arm_half_width_m), def.arm_half_width_m, def.arm_half_width_m));
-    arm->setMargin(std::min(kBoxMargin_m, 0.5 * def.arm_half_width_m));
-    btTransform T;
-    T.setIdentity();
-    T.setOrigin(to_bt(Vec3(0.5 * p.x(), 0.5 * p.y(), p.z())));
-    T.setBasis(to_bt_matrix(Rz(std::atan2(p.y(), p.x()))));
-    add_child(std::move(arm), T);
-  }
-  // ring: N capsules whose axes are the chords tangent to the circle of radius L at the
-  // segment centres (angles 2πk/N, so the paper's buttons at multiples of 45° sit at
-  // segment centres for N divisible by 8); the tube's centreline deviates from the circle
-  // by at most L (1/cos(π/N) − 1) (0.5 % for N = 32) at the seams
-  ring_first_ = compound_->getNumChildShapes();
-  const int n = def.ring_segments;
-  const double L = params.ring.radius_m;
-  const double half_len = L * std::tan(kPi / n);
-  for (int k = 0; k < n; ++k) {
-    const double a = 2.0 * kPi * k / n;
-    auto cap = std::make_unique<btCapsuleShapeX>(params.ring.tube_radius_m, 2.0 * half_len);
-    btTransform T;
-    T.setIdentity();
-    T.setOrigin(btVector3(L * std::cos(a), L * std::sin(a), 0.0));
-    T.setBasis(to_bt_matrix(Rz(a + 0.5 * kPi)));  // local x along the tangent
-    add_child(std::move(cap), T);
-  }
-  ring_count_ = n;
+  shape_ = shape ? std::move(shape) : std::make_shared<VehicleShape>(key);
+  ring_first_ = shape_->ring_first_child();
+  ring_count_ = shape_->ring_child_count();
 
   // rigid body: plant mass, explicit diagonal inertia (B = principal frame at the CoM)
   const btVector3 inertia = to_bt(params.inertia_diag_kgm2);
-  btRigidBody::btRigidBodyConstructionInfo info(params.mass_kg, nullptr, compound_.get(), inertia);
+  btRigidBody::btRigidBodyConstructionInfo info(params.mass_kg, nullptr, shape_->compound(), inertia);
   info.m_friction = def.friction;
   info.m_restitution = def.restitution;
   info.m_linearDamping = 0.0;

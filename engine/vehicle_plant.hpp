@@ -1,7 +1,8 @@
 #pragma once
 // VehiclePlant: the true rigid body of one quadrotor in Bullet, and its rotors.
 //   geometry:  (VehicleParams, PlantDef) => compound shape in B (central box, 4 arms,
-//              ring of capsules at ring.radius_m in z_B = 0), mass/inertia of the PLANT
+//              ring of capsules at ring.radius_m in z_B = 0: engine/vehicle_shape.hpp,
+//              shared between plants of equal geometry), mass/inertia of the PLANT
 //   motors:    (ω_cmd, enabled, dt) => ω, exact first-order lag ω̇ = (ω_cmd − ω)/τ_m
 //   rotors:    (ω, state, wind, ground) => applied wrench (ρ = Σ k_f ω_i², τ) and the
 //              aerodynamic extras (rotor drag, ground-effect thrust surplus)
@@ -20,13 +21,12 @@
 #include <memory>
 #include <vector>
 
+#include "engine/vehicle_shape.hpp"
 #include "engine/world_def.hpp"
 #include "vehicles/linalg.hpp"
 #include "vehicles/vehicle_params.hpp"
 
 class btRigidBody;
-class btCompoundShape;
-class btCollisionShape;
 
 namespace phui {
 
@@ -40,10 +40,13 @@ struct RotorWrench {
 
 class VehiclePlant {
  public:
-  // `params` are the PLANT's (true) parameters; validated by the caller.
+  // `params` are the PLANT's (true) parameters; validated by the caller. `shape`: the
+  // collision shape of this geometry (VehicleShapeCache::get(params, def)); null: the
+  // plant builds its own.
   VehiclePlant(const VehicleParams& params, const PlantDef& def, const Vec3& p_W_m,
                const Mat3& R_WB, const Vec3& v_W_mps, const Vec3& omega_B_radps,
-               double gravity_mps2, double physics_dt_s);
+               double gravity_mps2, double physics_dt_s,
+               std::shared_ptr<VehicleShape> shape = nullptr);
   ~VehiclePlant();
   VehiclePlant(const VehiclePlant&) = delete;
   VehiclePlant& operator=(const VehiclePlant&) = delete;
@@ -56,6 +59,7 @@ class VehiclePlant {
   // compound child indices: [0] body, [1..4] arms, [ring_first, ring_first + n) ring
   int ring_first_child() const { return ring_first_; }
   int ring_child_count() const { return ring_count_; }
+  const VehicleShape& shape() const { return *shape_; }
   bool is_ring_child(int child) const {
     return child >= ring_first_ && child < ring_first_ + ring_count_;
   }
@@ -81,8 +85,7 @@ class VehiclePlant {
  private:
   VehicleParams params_;
   PlantDef def_;
-  std::vector<std::unique_ptr<btCollisionShape>> children_;
-  std::unique_ptr<btCompoundShape> compound_;
+  std::shared_ptr<VehicleShape> shape_;  // before body_: outlives it
   std::unique_ptr<btRigidBody> body_;
   int ring_first_ = 0;
   int ring_count_ = 0;

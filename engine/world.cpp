@@ -13,6 +13,7 @@
 #include "engine/rng.hpp"
 #include "engine/thread_pool.hpp"
 #include "engine/vehicle_plant.hpp"
+#include "engine/vehicle_shape.hpp"
 #include "vehicles/stack.hpp"
 #include "vehicles/state_estimator.hpp"
 #include "vehicles/trajectory_generator.hpp"
@@ -196,6 +197,7 @@ struct World::Impl {
   btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
   std::unique_ptr<btBoxShape> ground_shape;
   std::unique_ptr<btRigidBody> ground;
+  VehicleShapeCache shapes;  // one compound shape per vehicle geometry (vehicle_shape.hpp)
 };
 
 // Profiling accumulators of one pool worker (own cache lines: no false sharing).
@@ -212,8 +214,7 @@ struct World::VehicleSlot {
   bool alive = false;
   uint32_t generation = 0;
   VehicleDef def;
-  VehicleParams plant_params;
-  std::unique_ptr<VehiclePlant> plant;
+  std::unique_ptr<VehiclePlant> plant;  // its params() are the plant's (true) params
   std::unique_ptr<Stack> stack;
   std::unique_ptr<RingContactModel> ring_model;
   std::unique_ptr<RingSensor> ring_sensor;
@@ -468,7 +469,6 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
   s = VehicleSlot{};
   s.generation = generation;
   s.def = def;
-  s.plant_params = plant_params;
   s.steps_per_tick = spt;
   s.control_dt_s = spt * def_.physics_dt_s;
   s.first_step = steps_;
@@ -476,7 +476,8 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
 
   const uint64_t key = stable_hash(def.name);
   s.plant = std::make_unique<VehiclePlant>(plant_params, def.plant_def, def.p_W_m, def.R_WB, def.v_W_mps,
-                                           def.omega_B_radps, std::max(g, 1e-9), def_.physics_dt_s);
+                                           def.omega_B_radps, std::max(g, 1e-9), def_.physics_dt_s,
+                                           impl_->shapes.get(plant_params, def.plant_def));
   btRigidBody* body = s.plant->body();
   body->setUserIndex(kEntityVehicle);
   body->setUserIndex2(index);
@@ -683,7 +684,7 @@ std::string World::act(AvatarId avatar, const AvatarAction& action) {
     const VehicleSlot* v = slot(action.vehicle);
     if (!v) return where + to_string(action.kind) + ": unknown or removed vehicle id " + std::to_string(action.vehicle.index);
     if (action.kind == AvatarActionKind::PushSensor) {
-      const int n = static_cast<int>(v->plant_params.ring.sensors.size());
+      const int n = static_cast<int>(v->plant->params().ring.sensors.size());
       if (action.sensor < 1 || action.sensor > n) {
         return where + "sensor: must be in [1, " + std::to_string(n) + "] (got " + std::to_string(action.sensor) + ")";
       }
@@ -737,8 +738,8 @@ std::string World::set_params(VehicleId id, const VehicleParams& nominal) {
   const VehicleSlot* s = slot(id);
   if (!s) return "set_params: unknown or removed vehicle id " + std::to_string(id.index);
   if (std::string e = validate_vehicle_params(nominal); !e.empty()) return "set_params: " + e;
-  if (nominal.ring.sensors.size() != s->plant_params.ring.sensors.size())
-    return "set_params: ring.sensors: the plant has " + std::to_string(s->plant_params.ring.sensors.size()) + " sensors";
+  if (nominal.ring.sensors.size() != s->plant->params().ring.sensors.size())
+    return "set_params: ring.sensors: the plant has " + std::to_string(s->plant->params().ring.sensors.size()) + " sensors";
   if (steps_per_tick(nominal.control_rate_Hz, def_.physics_dt_s) == 0)
     return "set_params: control_rate_Hz: " + num(nominal.control_rate_Hz) +
            " Hz is not the physics rate divided by an integer";
@@ -783,7 +784,7 @@ std::string World::clear_disturbances(VehicleId id) {
 std::string World::add_button_override(VehicleId id, uint32_t mask, double from_s, double to_s, uint8_t level) {
   VehicleSlot* s = slot(id);
   if (!s) return "add_button_override: unknown or removed vehicle id " + std::to_string(id.index);
-  const int n = static_cast<int>(s->plant_params.ring.sensors.size());
+  const int n = static_cast<int>(s->plant->params().ring.sensors.size());
   const uint32_t valid = n >= 32 ? ~0u : (1u << n) - 1u;
   if (mask == 0 || (mask & ~valid) != 0)
     return "add_button_override: mask must name sensors 1.." + std::to_string(n) + " (got 0x" + [&] {
@@ -991,13 +992,13 @@ void World::pre_update() {
       AvatarContactSpec spec;
       const VehicleSlot* v = slot(act.vehicle);
       if (act.kind == AvatarActionKind::PushSensor && v) {
-        const SensorParams& sp = v->plant_params.ring.sensors[act.sensor - 1];
+        const SensorParams& sp = v->plant->params().ring.sensors[act.sensor - 1];
         Vec3 dir(sp.position_B_m.x(), sp.position_B_m.y(), 0.0);
         Vec3 n(sp.normal_B.x(), sp.normal_B.y(), 0.0);
         dir = dir.norm() > 1e-12 ? Vec3(dir.normalized()) : Vec3(-n.normalized());
-        spec.c = dir * v->plant_params.ring.radius_m;
+        spec.c = dir * v->plant->params().ring.radius_m;
         spec.d = n.norm() > 1e-12 ? Vec3(n.normalized()) : Vec3(-dir);
-        spec.surface_offset_m = v->plant_params.ring.tube_radius_m;
+        spec.surface_offset_m = v->plant->params().ring.tube_radius_m;
       } else if (act.kind == AvatarActionKind::PushPoint) {
         if (v && act.follow) {
           const Mat3 R = v->plant->R_WB();
@@ -1011,9 +1012,9 @@ void World::pre_update() {
         spec.surface_offset_m = 0.0;
       } else if (v) {
         const Vec3 u(std::cos(act.angle_rad), std::sin(act.angle_rad), 0.0);
-        spec.c = u * v->plant_params.ring.radius_m;
+        spec.c = u * v->plant->params().ring.radius_m;
         spec.d = -u;
-        spec.surface_offset_m = v->plant_params.ring.tube_radius_m;
+        spec.surface_offset_m = v->plant->params().ring.tube_radius_m;
       }
       // the vehicle the hand works on (Release/Retreat keep it: Release backs off from it;
       // a PushPoint without follow is a fixed point in W, but its contacts still count)
@@ -1319,7 +1320,7 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
   const Vec3 g_W = def_.gravity_W_mps2;
   VehicleSnapshot& sn = s.snap;
   const VehiclePlant& plant = *s.plant;
-  const VehicleParams& P = s.plant_params;
+  const VehicleParams& P = plant.params();
   const VehicleParams& N = s.def.nominal;
 
   // true state after the step
@@ -1362,7 +1363,7 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
     if (!(t >= o.from_s && t < o.to_s)) continue;
     for (int i = 0; i < sn.n_sensors; ++i) {
       if (!(o.mask >> i & 1u)) continue;
-      const SensorParams& sp = s.plant_params.ring.sensors[i];
+      const SensorParams& sp = s.plant->params().ring.sensors[i];
       const int max_level = sp.kind == SensorKind::ForceSensor ? (1 << sp.bits) - 1 : 1;
       readings[i].active = true;
       readings[i].level = static_cast<uint8_t>(std::clamp<int>(o.level, 1, max_level));

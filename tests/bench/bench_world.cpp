@@ -28,6 +28,7 @@
 #include <LinearMath/btAlignedAllocator.h>
 
 #include "engine/vehicle_plant.hpp"
+#include "engine/vehicle_shape.hpp"
 #include "engine/world.hpp"
 
 // ---- allocation counting (this binary only) ---------------------------------------------
@@ -214,11 +215,13 @@ void BM_BareBullet(benchmark::State& state) {
   world.addRigidBody(&ground);
 
   const VehicleParams p = default_vehicle_params();
+  VehicleShapeCache shapes;  // shared between the bodies, as in the World
   std::vector<std::unique_ptr<VehiclePlant>> plants;
   plants.reserve(n);
   for (int i = 0; i < n; ++i) {
     plants.push_back(std::make_unique<VehiclePlant>(p, PlantDef{}, grid_position(i, n), Mat3::Identity(),
-                                                    Vec3::Zero(), Vec3::Zero(), kGravity_mps2, 0.001));
+                                                    Vec3::Zero(), Vec3::Zero(), kGravity_mps2, 0.001,
+                                                    shapes.get(p, PlantDef{})));
     world.addRigidBody(plants.back()->body());
   }
   auto step = [&] {
