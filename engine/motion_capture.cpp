@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "engine/prefetch.hpp"
+
 namespace phui {
 
 namespace {
@@ -99,6 +101,19 @@ bool MotionCapture::in_dropout(double t_s) const {
     if (windows_[i].contains(t_s)) return true;
   }
   return t_s >= drop_start_s_ && t_s < drop_end_s_;
+}
+
+void MotionCapture::prefetch() const {
+  // (this) => the lines step() reads next requested
+  auto upto = [](const void* a, const void* b) {
+    return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
+  };
+  phui::prefetch(this, upto(this, &windows_));
+  phui::prefetch(&n_windows_, upto(&n_windows_, &queue_));
+  phui::prefetch(&queue_[static_cast<size_t>(queue_head_)], sizeof(Pending));
+  phui::prefetch(&queue_[static_cast<size_t>((queue_head_ + queue_size_) % kMocapQueueCapacity)], sizeof(Pending));
+  phui::prefetch(&delivered_[0], 2 * sizeof(PoseSample));
+  phui::prefetch(&n_delivered_, upto(&n_delivered_, this + 1));
 }
 
 void MotionCapture::step(double t_s, const Vec3& p_W_m, const Mat3& R_WB) {

@@ -87,6 +87,11 @@ class MotionCapture {
   int64_t rejected_inputs() const { return n_rejected_; }
   int pending_count() const { return queue_size_; }         // captured, not yet delivered
 
+  // Cache hint before step() (engine/prefetch.hpp): the state step() reads — parameters,
+  // counters, the queue's head entry, the first delivered entries — not the whole
+  // ~7 KiB of buffers. Changes nothing.
+  void prefetch() const;
+
  private:
   struct Pending {
     double deliver_t_s = 0.0;

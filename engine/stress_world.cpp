@@ -12,6 +12,7 @@
 
 #include <btBulletDynamicsCommon.h>
 
+#include "engine/prefetch.hpp"
 #include "engine/rng.hpp"
 #include "engine/telemetry_signals.hpp"
 #include "vehicles/stack.hpp"
@@ -298,6 +299,8 @@ Result<Scenario> make_stress_scenario(const StressConfig& c, const Scenario* bas
 
 struct StressRunner::Track {
   VehicleId id;
+  const VehicleSnapshot* snap = nullptr;  // World::vehicle(id): valid while the vehicle
+                                          // exists (the runner never removes one)
   const std::vector<TelemetrySignal>* signals = nullptr;  // the deterministic ones (shared
                                                           // by all vehicles with as many
                                                           // sensors: signal_tables_)
@@ -354,6 +357,7 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
     ids_.push_back(id.value());
     Track tr;
     tr.id = id.value();
+    tr.snap = &world_->vehicle(id.value());
     const int n_sensors = std::clamp(world_->vehicle(id.value()).n_sensors, 0, kMaxSensors);
     std::vector<TelemetrySignal>& table = signal_tables_[static_cast<size_t>(n_sensors)];
     if (table.empty()) {
@@ -429,9 +433,18 @@ void StressRunner::after_step() {
   const auto c0 = std::chrono::steady_clock::now();
   const double t = w.time_s();
   const double period = 1.0 / config_.telemetry_rate_Hz;
-  for (Track& tr : tracks_) {
-    const VehicleSnapshot* s = w.find_vehicle(tr.id);
-    if (!s || !s->control_tick) continue;
+  for (size_t ti = 0; ti < tracks_.size(); ++ti) {
+    Track& tr = tracks_[ti];
+    if (ti + 1 < tracks_.size()) {  // cache hints for the next vehicle (engine/prefetch.hpp)
+      const VehicleSnapshot* nx = tracks_[ti + 1].snap;
+      prefetch(&nx->p_W_m, sizeof(Vec3) * 2 + sizeof(Mat3));
+      prefetch(&nx->control_tick);
+      prefetch(&nx->telemetry.flags);
+      prefetch(&nx->telemetry.residual, sizeof(Vec6));
+      prefetch(&nx->command.thrust_N);
+    }
+    const VehicleSnapshot* s = tr.snap;
+    if (!s->control_tick) continue;
     ++summary_.control_ticks;
     // failures (every control tick)
     const uint32_t f = s->telemetry.flags;

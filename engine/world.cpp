@@ -8,6 +8,7 @@
 #include <variant>
 
 #include "engine/bullet_convert.hpp"
+#include "engine/prefetch.hpp"
 #include "engine/ring_contact_model.hpp"
 #include "engine/ring_sensor.hpp"
 #include "engine/rng.hpp"
@@ -50,13 +51,11 @@ bool is_rotation(const Mat3& R) {
 
 Mat3 inertia_of(const VehicleParams& p) { return p.inertia_diag_kgm2.asDiagonal(); }
 
-// H from W for a force: F_H = R_z(ψ)ᵀ F_W
-Vec3 W_to_H(const Mat3& R_WB, const Vec3& F_W) { return R_WH_of(R_WB).transpose() * F_W; }
-
-TruthWrench make_truth(const Mat3& R_WB, const Vec3& F_W, const Vec3& tau_B) {
+// (R_WH = R_WH_of(R_WB), F_W, τ_B) => the wrench with F_H = R_z(ψ)ᵀ F_W
+TruthWrench make_truth(const Mat3& R_WH, const Vec3& F_W, const Vec3& tau_B) {
   TruthWrench w;
   w.F_W_N = F_W;
-  w.F_H_N = W_to_H(R_WB, F_W);
+  w.F_H_N = R_WH.transpose() * F_W;
   w.tau_B_Nm = tau_B;
   return w;
 }
@@ -210,11 +209,14 @@ struct alignas(64) World::WorkerProfile {
 // thread, in the same order, so the result is the same).
 constexpr int kRingContactBuffer = 32;
 
+// Layout: what every step touches first (pointers, pre-step state, accumulators, event
+// bookkeeping), then the snapshot, then the cold definition; World::prefetch_vehicle_slot
+// relies on this order to fetch a vehicle's hot lines ahead of its turn.
 struct World::VehicleSlot {
   bool alive = false;
   uint32_t generation = 0;
-  VehicleDef def;
   std::unique_ptr<VehiclePlant> plant;  // its params() are the plant's (true) params
+  btRigidBody* body = nullptr;          // plant->body() (read ahead without the plant)
   std::unique_ptr<Stack> stack;
   std::unique_ptr<RingContactModel> ring_model;
   std::unique_ptr<RingSensor> ring_sensor;
@@ -227,6 +229,10 @@ struct World::VehicleSlot {
   int64_t first_step = 0;  // step count when added (control ticks are counted from here)
   double control_dt_s = 0.002;
   bool armed = true;
+  uint32_t buttons_changed = 0;     // bit i: reading of sensor i + 1 changed this step
+  int n_partners = 0, n_partners_prev = 0;
+  int n_ring_F = 0;
+  bool ring_eager = false;
 
   // manual control
   std::array<double, kNumRotors> manual_cmd{};
@@ -243,13 +249,6 @@ struct World::VehicleSlot {
   Vec3 F_contact_W = Vec3::Zero();  // all Bullet contacts
   Vec3 tau_contact_W = Vec3::Zero();  // about p0 in W
   RingLoad ring_load;
-  // ring contact forces (B) of this step, gathered from the manifolds on the calling
-  // thread, applied to the ring model in the parallel section in manifold order; when
-  // more arrive than fit, the buffer is flushed in order and the rest applied at once
-  std::array<Vec3, kRingContactBuffer> ring_F_B;
-  int n_ring_F = 0;
-  bool ring_eager = false;
-  uint32_t buttons_changed = 0;     // bit i: reading of sensor i + 1 changed this step
 
   // HIL button presses (add_button_override)
   struct ButtonOverride {
@@ -259,11 +258,19 @@ struct World::VehicleSlot {
   };
   std::vector<ButtonOverride> button_overrides;
 
-  // contact partners (for began/ended events)
+  // ring contact forces (B) of this step (n_ring_F of them), gathered from the manifolds
+  // on the calling thread, applied to the ring model in the parallel section in manifold
+  // order; when more arrive than fit, the buffer is flushed in order and the rest applied
+  // at once (ring_eager)
+  std::array<Vec3, kRingContactBuffer> ring_F_B;
+
+  // contact partners (for began/ended events; only the first n_partners / n_partners_prev
+  // entries are meaningful)
   std::array<ContactPartner, kMaxContactPartners> partners{}, partners_prev{};
-  int n_partners = 0, n_partners_prev = 0;
 
   VehicleSnapshot snap;
+
+  VehicleDef def;
 
   VehicleId id(int index) const { return VehicleId{index, generation}; }
 };
@@ -295,6 +302,54 @@ struct World::QueuedCommand {
   std::array<double, kNumRotors> rotor{};
   bool flag = false;
 };
+
+void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
+  // (slot) => its hot lines requested: header, snapshot state, the nominal params used by
+  // the truth (post) or the drag params (pre); see VehicleSlot's layout
+  prefetch(&s, static_cast<size_t>(reinterpret_cast<const char*>(&s.ring_F_B) - reinterpret_cast<const char*>(&s)));
+  const VehicleSnapshot& sn = s.snap;
+  auto span = [](const void* a, const void* b) {
+    return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
+  };
+  prefetch(&sn.command, sizeof(Command));
+  prefetch(&sn.contacts_not_listed, sizeof(int) + sizeof(Vec3));
+  prefetch(&s.def.drag, sizeof(DragParams));
+  prefetch(&s.def.airframe_drag);
+  if (!post) return;
+  prefetch(&sn, span(&sn, &sn.measurement));
+  prefetch(&sn.rotor_speed_radps, span(&sn.rotor_speed_radps, &sn.contacts));
+  prefetch(&s.def.nominal.mass_kg, sizeof(double));
+  prefetch(&s.def.nominal.inertia_diag_kgm2, sizeof(Vec3));
+  prefetch(&s.def.nominal.gravity_mps2, sizeof(double));
+}
+
+void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post) {
+  // (slot, in cache) => the objects it points to requested: plant and Bullet body; for
+  // PostUpdate also the ring sensor, mocap (head), IMU, estimator (head and tail: its
+  // IMU ring buffer sits in the middle) and the stack object
+  if (!s.alive) return;
+  prefetch_object(s.plant.get());
+  prefetch(s.body, sizeof(btRigidBody));
+  if (s.wind) prefetch_object(s.wind.get());
+  if (!s.disturbances.empty()) prefetch(s.disturbances.data(), s.disturbances.size() * sizeof(Disturbance));
+  if (!post) return;
+  prefetch_object(s.ring_sensor.get());
+  if (s.mocap) prefetch(s.mocap.get(), 512);
+  if (s.imu) prefetch_object(s.imu.get());
+  if (s.estimator) {
+    const char* e = reinterpret_cast<const char*>(s.estimator.get());
+    constexpr size_t kHead = 1024, kTail = 512;
+    prefetch(e, std::min(sizeof(StateEstimator), kHead));
+    if (sizeof(StateEstimator) > kHead + kTail) prefetch(e + sizeof(StateEstimator) - kTail, kTail);
+  }
+  if (s.stack) prefetch_object(s.stack.get());
+}
+
+void World::prefetch_vehicle_deep(const VehicleSlot& s) {
+  // (slot and its objects in cache) => what those objects point to: the mocap's queue
+  // entries (their index is in its head)
+  if (s.alive && s.mocap) s.mocap->prefetch();
+}
 
 World::World(const WorldDef& def) : def_(def) {
   if (const std::string e = validate_world_def(def); !e.empty()) throw std::invalid_argument(e);
@@ -479,6 +534,7 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
                                            def.omega_B_radps, std::max(g, 1e-9), def_.physics_dt_s,
                                            impl_->shapes.get(plant_params, def.plant_def));
   btRigidBody* body = s.plant->body();
+  s.body = body;
   body->setUserIndex(kEntityVehicle);
   body->setUserIndex2(index);
   impl_->world.addRigidBody(body, kGroupVehicle, kMaskVehicle);
@@ -960,8 +1016,11 @@ void World::pre_update() {
   const double dt = def_.physics_dt_s;
 
   // vehicles: pre-step state, accumulators
-  for (auto& sp : vehicles_) {
-    VehicleSlot& s = *sp;
+  const size_t n_slots = vehicles_.size();
+  for (size_t vi = 0; vi < n_slots; ++vi) {
+    if (vi + 2 < n_slots) prefetch_vehicle_slot(*vehicles_[vi + 2], false);
+    if (vi + 1 < n_slots) prefetch_vehicle_parts(*vehicles_[vi + 1], false);
+    VehicleSlot& s = *vehicles_[vi];
     if (!s.alive) continue;
     s.p0 = s.plant->p_W_m();
     s.R0 = s.plant->R_WB();
@@ -1061,8 +1120,10 @@ void World::pre_update() {
 
   // vehicles: motors, rotor forces, disturbances, drag
   const double ground_z = def_.ground ? 0.0 : std::numeric_limits<double>::quiet_NaN();
-  for (auto& sp : vehicles_) {
-    VehicleSlot& s = *sp;
+  for (size_t vi = 0; vi < n_slots; ++vi) {
+    if (vi + 2 < n_slots) prefetch_vehicle_slot(*vehicles_[vi + 2], false);
+    if (vi + 1 < n_slots) prefetch_vehicle_parts(*vehicles_[vi + 1], false);
+    VehicleSlot& s = *vehicles_[vi];
     if (!s.alive) continue;
     // motors: (command) => ω through the first-order lag
     if (s.stack) {
@@ -1212,6 +1273,7 @@ void World::post_update() {
   for (size_t vi = 0; vi < vehicles_.size(); ++vi) {
     VehicleSlot& s = *vehicles_[vi];
     if (!s.alive) continue;
+    if (s.buttons_changed == 0 && s.n_partners == 0 && s.n_partners_prev == 0) continue;  // nothing to report
     VehicleSnapshot& sn = s.snap;
     for (int i = 0; i < sn.n_sensors; ++i) {
       if (!(s.buttons_changed >> i & 1u)) continue;
@@ -1251,7 +1313,7 @@ void World::post_update() {
         push_event(e);
       }
     }
-    s.partners_prev = s.partners;
+    std::copy_n(s.partners.begin(), s.n_partners, s.partners_prev.begin());  // the rest is never read
     s.n_partners_prev = s.n_partners;
   }
 
@@ -1301,6 +1363,9 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
   WorkerProfile* prof = w.profile_step_ ? &w.worker_profiles_[static_cast<size_t>(worker)] : nullptr;
   const double t = w.time_s();
   for (int vi = begin; vi < end; ++vi) {
+    if (vi + 3 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
+    if (vi + 2 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true);
+    if (vi + 1 < end) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)]);
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (s.alive) w.post_update_vehicle(s, t, prof);
   }
@@ -1346,10 +1411,11 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
   sn.omega_dot_B_radps2 = wdot_B;
   const Vec3 F_ext_W = N.mass_kg * a_W + N.mass_kg * N.gravity_mps2 * Vec3::UnitZ() - thrust_W;
   const Vec3 tau_ext_B = I_n * wdot_B + w0_B.cross(I_n * w0_B) - s.rotor.torque_B_Nm;
-  sn.ext_true = make_truth(s.R0, F_ext_W, tau_ext_B);
-  sn.int_true = make_truth(s.R0, s.F_int_W, s.tau_int_B);
-  sn.dis_true = make_truth(s.R0, F_ext_W - s.F_int_W, tau_ext_B - s.tau_int_B);
-  sn.phys_true = make_truth(s.R0, F_phys_W, tau_phys_B);
+  const Mat3 R_WH0 = R_WH_of(s.R0);  // one yaw for the four (atan2, sin, cos)
+  sn.ext_true = make_truth(R_WH0, F_ext_W, tau_ext_B);
+  sn.int_true = make_truth(R_WH0, s.F_int_W, s.tau_int_B);
+  sn.dis_true = make_truth(R_WH0, F_ext_W - s.F_int_W, tau_ext_B - s.tau_int_B);
+  sn.phys_true = make_truth(R_WH0, F_phys_W, tau_phys_B);
   mark(WorldStage::Truth);
 
   // ring: the step's ring contacts (in manifold order) → true pressing forces → readings

@@ -291,6 +291,12 @@ class World {
   // the per-vehicle part of PostUpdate for slots [begin, end) (runs on pool worker `worker`)
   static void post_update_vehicles(void* world, int begin, int end, int worker);
   void post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof);
+  // cache hints for a vehicle coming up in a loop (engine/prefetch.hpp; never change a
+  // result): its slot's hot lines first, the objects the slot points to once the slot is
+  // in cache, what those point to last (a few vehicles ahead, one level per vehicle)
+  static void prefetch_vehicle_slot(const VehicleSlot& s, bool post);
+  static void prefetch_vehicle_parts(const VehicleSlot& s, bool post);
+  static void prefetch_vehicle_deep(const VehicleSlot& s);
 
   WorldDef def_;
   std::unique_ptr<Impl> impl_;  // Bullet objects
