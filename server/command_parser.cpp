@@ -12,8 +12,9 @@ namespace {
 using json = nlohmann::json;
 namespace L = limits;
 
-constexpr std::array<std::string_view, 8> kControlOps = {
-    "push", "impact", "avatar", "set_params", "trajectory", "disturbance", "world", "record"};
+constexpr std::array<std::string_view, 13> kControlOps = {
+    "push", "impact", "avatar", "set_params", "trajectory", "disturbance", "world", "record",
+    "backend", "arm", "disarm", "land", "kill"};
 constexpr std::array<std::string_view, 7> kObservationOps = {
     "hello", "auth", "subscribe", "unsubscribe", "get_params", "ping", "describe"};
 constexpr std::array<std::string_view, 4> kTunableSections = {"observer", "splitter", "admittance",
@@ -45,6 +46,16 @@ const AvatarDescription& require_avatar(const JsonFields& f, std::string_view ke
   return *a;
 }
 
+// Ops that act on the simulated plant (pushes, disturbances, live tuning) are not
+// available for a vehicle that flies on hardware: its twin is out of the physics.
+void require_simulated(const JsonFields& f, std::string_view key, const VehicleDescription& v,
+                       const std::string& what) {
+  if (v.on_hardware())
+    f.fail(ErrorCode::NotAvailable, key,
+           "vehicle \"" + v.name + "\" flies on hardware (backend hardware): " + what +
+               " (switch it back with {\"op\": \"backend\", \"to\": \"sim\"})");
+}
+
 void require_feature(bool available, const std::string& what) {
   if (!available) throw ProtocolError(ErrorCode::NotAvailable, what + ": not available in this server");
 }
@@ -52,6 +63,7 @@ void require_feature(bool available, const std::string& what) {
 // The push target and strength shared by `push` and `avatar` action "push".
 void parse_push_fields(const JsonFields& f, const WorldDescription& world, AvatarActCommand& c) {
   const VehicleDescription& v = require_vehicle(f, "vehicle", world);
+  require_simulated(f, "vehicle", v, "push its real ring");
   c.vehicle = v.name;
   const std::string_view target = f.exactly_one_of({"sensor", "angle_rad", "point_W_m"});
   if (target == "sensor") {
@@ -107,6 +119,7 @@ AvatarActCommand parse_impact(const JsonFields& f, const WorldDescription& world
   c.kind = AvatarActionKind::Impact;
   if (f.has("avatar")) c.avatar = require_avatar(f, "avatar", world).name;
   c.vehicle = require_vehicle(f, "vehicle", world).name;
+  require_simulated(f, "vehicle", *world.find_vehicle(c.vehicle), "no simulated impacts");
   c.angle_rad = f.number("angle_rad", Range::closed(-L::kMaxAngle_rad, L::kMaxAngle_rad));
   c.speed_mps = f.number("speed_mps", Range::left_open(0.0, L::kMaxImpactSpeed_mps));
   return c;
@@ -146,12 +159,14 @@ ControlCommand parse_avatar(const JsonFields& f, const WorldDescription& world) 
     f.reject_unknown({"avatar", "action", "vehicle", "angle_rad", "speed_mps"});
     c.kind = AvatarActionKind::Impact;
     c.vehicle = require_vehicle(f, "vehicle", world).name;
+    require_simulated(f, "vehicle", *world.find_vehicle(c.vehicle), "no simulated impacts");
     c.angle_rad = f.number("angle_rad", Range::closed(-L::kMaxAngle_rad, L::kMaxAngle_rad));
     c.speed_mps = f.number("speed_mps", Range::left_open(0.0, L::kMaxImpactSpeed_mps));
   } else if (action == "pull") {
     f.reject_unknown({"avatar", "action", "vehicle", "angle_rad", "force_N", "duration_s"});
     c.kind = AvatarActionKind::Pull;
     c.vehicle = require_vehicle(f, "vehicle", world).name;
+    require_simulated(f, "vehicle", *world.find_vehicle(c.vehicle), "no simulated pulls");
     c.angle_rad = f.number("angle_rad", Range::closed(-L::kMaxAngle_rad, L::kMaxAngle_rad));
     c.force_N = f.number("force_N", Range::left_open(0.0, L::kMaxPushForce_N));
     c.duration_s = f.number("duration_s", Range::left_open(0.0, L::kMaxPushDuration_s));
@@ -166,6 +181,7 @@ SetParamsCommand parse_set_params(const JsonFields& f, const WorldDescription& w
   f.reject_unknown({"vehicle", "params"});
   SetParamsCommand c;
   const VehicleDescription& v = require_vehicle(f, "vehicle", world);
+  require_simulated(f, "vehicle", v, "its stack is tuned before the switch");
   c.vehicle = v.name;
   c.patch = f.raw("params");
   c.params = apply_params_patch(c.patch, v.params, f.path_of("params"));
@@ -252,6 +268,7 @@ DisturbanceCommand parse_disturbance(const JsonFields& f, const WorldDescription
     f.reject_unknown({"kind", "vehicle", "force_N", "torque_B_Nm", "frame"});
     c.kind = DisturbanceKind::Force;
     c.vehicle = require_vehicle(f, "vehicle", world).name;
+    require_simulated(f, "vehicle", *world.find_vehicle(c.vehicle), "no simulated disturbances");
     c.force_N = f.vec3("force_N", L::kMaxDisturbanceForce_N);
     if (auto t = f.opt_vec3("torque_B_Nm", L::kMaxDisturbanceTorque_Nm)) c.torque_B_Nm = *t;
     c.in_H = f.has("frame") && f.choice("frame", {"W", "H"}) == "H";
@@ -259,20 +276,34 @@ DisturbanceCommand parse_disturbance(const JsonFields& f, const WorldDescription
     f.reject_unknown({"kind", "vehicle", "mass_kg", "position_B_m"});
     c.kind = DisturbanceKind::Weight;
     c.vehicle = require_vehicle(f, "vehicle", world).name;
+    require_simulated(f, "vehicle", *world.find_vehicle(c.vehicle), "no simulated disturbances");
     c.mass_kg = f.number("mass_kg", Range::left_open(0.0, L::kMaxWeight_kg));
     c.position_B_m = f.vec3("position_B_m", L::kMaxWeightOffset_m);
   } else {
     f.reject_unknown({"kind", "vehicle"});
     c.kind = DisturbanceKind::Clear;
-    if (f.has("vehicle")) c.vehicle = require_vehicle(f, "vehicle", world).name;
+    if (f.has("vehicle")) {
+      c.vehicle = require_vehicle(f, "vehicle", world).name;
+      require_simulated(f, "vehicle", *world.find_vehicle(c.vehicle), "no simulated disturbances");
+    }
   }
   return c;
+}
+
+// A vehicle on hardware flies in real time: the world may not be paused, stepped, slowed
+// or rebuilt under it (its telemetry is sampled into the world's sim-time snapshots).
+void require_no_hardware(const JsonFields& f, const WorldDescription& world, const std::string& action) {
+  if (const VehicleDescription* v = world.first_on_hardware())
+    f.fail(ErrorCode::NotAvailable, "action",
+           "\"" + action + "\" is not available while vehicle \"" + v->name +
+               "\" flies on hardware (a real vehicle cannot be paused; switch it back to sim first)");
 }
 
 WorldCommand parse_world(const JsonFields& f, const WorldDescription& world) {
   WorldCommand c;
   const std::string action = f.choice(
       "action", {"pause", "resume", "step", "speed", "reset", "load", "spawn_vehicle", "remove_vehicle"});
+  if (action == "pause" || action == "step" || action == "reset" || action == "load") require_no_hardware(f, world, action);
   if (action == "pause" || action == "resume" || action == "reset") {
     f.reject_unknown({"action"});
     c.action = action == "pause" ? WorldAction::Pause : action == "resume" ? WorldAction::Resume : WorldAction::Reset;
@@ -284,6 +315,7 @@ WorldCommand parse_world(const JsonFields& f, const WorldDescription& world) {
     f.reject_unknown({"action", "speed"});
     c.action = WorldAction::Speed;
     c.speed = f.number("speed", Range::closed(L::kMinSpeed, L::kMaxSpeed));
+    if (c.speed != 1.0) require_no_hardware(f, world, "speed");
   } else if (action == "load") {
     f.reject_unknown({"action", "scenario"});
     require_feature(world.features.load_scenario, "world.load");
@@ -316,7 +348,11 @@ WorldCommand parse_world(const JsonFields& f, const WorldDescription& world) {
     f.reject_unknown({"action", "vehicle"});
     require_feature(world.features.spawn_vehicle, "world.remove_vehicle");
     c.action = WorldAction::RemoveVehicle;
-    c.vehicle = require_vehicle(f, "vehicle", world).name;
+    const VehicleDescription& v = require_vehicle(f, "vehicle", world);
+    if (v.hardware)
+      f.fail(ErrorCode::NotAvailable, "vehicle",
+             "vehicle \"" + v.name + "\" has a hardware link (" + v.hardware->link + "): it cannot be removed");
+    c.vehicle = v.name;
   }
   return c;
 }
@@ -329,6 +365,32 @@ RecordCommand parse_record(const JsonFields& f, const WorldDescription& world) {
   if (f.has("name")) {
     if (!c.start) f.fail(ErrorCode::InvalidField, "name", "only allowed with action \"start\"");
     c.name = f.name("name");
+  }
+  return c;
+}
+
+// backend {vehicle, to}, arm/disarm/land/kill {vehicle}: the vehicle must have a hardware
+// link. What the description already tells (arm/land a vehicle that is on sim) is refused
+// here with the code HardwareLink would give; the rest is decided on the world thread.
+HardwareCommand parse_hardware(std::string_view op, const JsonFields& f, const WorldDescription& world) {
+  if (op == "backend") f.reject_unknown({"vehicle", "to"});
+  else f.reject_unknown({"vehicle"});
+  HardwareCommand c;
+  const VehicleDescription& v = require_vehicle(f, "vehicle", world);
+  c.vehicle = v.name;
+  if (!v.hardware)
+    f.fail(ErrorCode::NotAvailable, "vehicle",
+           "vehicle \"" + v.name + "\" has no hardware link (attach one: phui serve --hardware " + v.name +
+               "=udp:PORT)");
+  if (op == "backend") {
+    c.action = f.choice("to", {"hardware", "sim"}) == "hardware" ? HardwareAction::ToHardware : HardwareAction::ToSim;
+  } else if (op == "arm" || op == "land") {
+    c.action = op == "arm" ? HardwareAction::Arm : HardwareAction::Land;
+    if (!v.on_hardware())
+      throw ProtocolError(ErrorCode::Failed, std::string(op) + ": refused (not_on_hardware): vehicle \"" + v.name +
+                                                 "\" is on sim: switch it first ({\"op\": \"backend\", \"to\": \"hardware\"})");
+  } else {
+    c.action = op == "disarm" ? HardwareAction::Disarm : HardwareAction::Kill;
   }
   return c;
 }
@@ -398,6 +460,8 @@ ControlCommand parse_command(std::string_view op, const nlohmann::json& request,
   if (op == "disturbance") return parse_disturbance(f, world);
   if (op == "world") return parse_world(f, world);
   if (op == "record") return parse_record(f, world);
+  if (op == "backend" || op == "arm" || op == "disarm" || op == "land" || op == "kill")
+    return parse_hardware(op, f, world);
   throw ProtocolError(ErrorCode::UnknownOp, "unknown op \"" + std::string(op) + "\"");
 }
 

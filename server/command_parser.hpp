@@ -15,7 +15,7 @@
 namespace phui::server {
 
 // True for the ops that need the control token (push, impact, avatar, set_params,
-// trajectory, disturbance, world, record).
+// trajectory, disturbance, world, record, backend, arm, disarm, land, kill).
 bool is_control_op(std::string_view op);
 
 // The ops answered by the server itself (observation, no token needed).

@@ -1,6 +1,7 @@
 #pragma once
 // Control commands: the typed, fully validated form of the protocol's control operations
-// (push, impact, avatar, set_params, trajectory, disturbance, world, record). Built by
+// (push, impact, avatar, set_params, trajectory, disturbance, world, record, and the
+// hardware ops backend, arm, disarm, land, kill). Built by
 // parse_command() on a network thread, queued, and applied by the world thread at the
 // next step boundary. Plain values: names, not ids or pointers (the world resolves them
 // when it applies the command, and reports an error event if the object is gone).
@@ -92,9 +93,32 @@ struct RecordCommand {
   std::string name;  // run directory name under the server's runs directory ("" = auto)
 };
 
+// The hardware ops (docs/hardware.md "Switching and safety"): `backend {to}`, `arm`,
+// `disarm`, `land`, `kill` on a vehicle that has a hardware link (phui serve --hardware).
+// The world thread forwards them to the vehicle's HardwareLink::request.
+enum class HardwareAction { ToHardware, ToSim, Arm, Disarm, Land, Kill };
+
+// "backend hardware", "backend sim", "arm", ... (as HardwareLink names its requests)
+inline const char* to_string(HardwareAction a) {
+  switch (a) {
+    case HardwareAction::ToHardware: return "backend hardware";
+    case HardwareAction::ToSim: return "backend sim";
+    case HardwareAction::Arm: return "arm";
+    case HardwareAction::Disarm: return "disarm";
+    case HardwareAction::Land: return "land";
+    case HardwareAction::Kill: return "kill";
+  }
+  return "unknown";
+}
+
+struct HardwareCommand {
+  std::string vehicle;
+  HardwareAction action = HardwareAction::Kill;
+};
+
 using ControlCommand =
     std::variant<AvatarActCommand, AvatarSpawnCommand, AvatarRemoveCommand, SetParamsCommand,
-                 TrajectoryCommand, DisturbanceCommand, WorldCommand, RecordCommand>;
+                 TrajectoryCommand, DisturbanceCommand, WorldCommand, RecordCommand, HardwareCommand>;
 
 // A command with its origin, so that a failure when it is applied can be reported to the
 // client that sent it (an event addressed to `session`, carrying the request id).

@@ -136,7 +136,7 @@ void ClientHub::foxglove_open(Session& s) {
        {{"version", "0.1.0"},
         {"control", s.control ? "true" : "false"},
         {"native_protocol", "phui.v1"},
-        {"client_publish_topics", "/push /impact /avatar /set_params /trajectory /disturbance /world /record"}}},
+        {"client_publish_topics", "/push /impact /avatar /set_params /trajectory /disturbance /world /record /backend /arm /disarm /land /kill"}}},
       {"sessionId", "phui-" + std::to_string(s.id)}};
   send_control(s, dump(info));
   send_control(s, dump(foxglove_advertisement(channels_of(*description_))));
@@ -316,7 +316,8 @@ void ClientHub::foxglove_text(Session& s, std::string_view text, double now_s) {
         if (c.topic.front() != '/' || !is_control_op(c.op))
           cf.fail(ErrorCode::InvalidField, "topic",
                   "unsupported topic \"" + c.topic +
-                      "\" (supported: /push, /impact, /avatar, /set_params, /trajectory, /disturbance, /world, /record)");
+                      "\" (supported: /push, /impact, /avatar, /set_params, /trajectory, /disturbance, /world, /record, "
+                      "/backend, /arm, /disarm, /land, /kill)");
         todo.push_back(c);
       }
       if (s.client_channels.size() + todo.size() > 64)

@@ -156,7 +156,7 @@ void ClientHub::native_text(Session& s, std::string_view text, double now_s) {
     send_error(s, &id, "", ErrorCode::UnknownOp,
                "op: unknown op " + describe_json_value(*op_it) +
                    " (ops: hello, auth, subscribe, unsubscribe, get_params, describe, ping, push, impact, "
-                   "avatar, set_params, trajectory, disturbance, world, record)");
+                   "avatar, set_params, trajectory, disturbance, world, record, backend, arm, disarm, land, kill)");
     return;
   }
 
@@ -202,7 +202,8 @@ json ClientHub::native_request(Session& s, const std::string& op, const json& re
     const auto snap = service_.latest();
     json ops_observe = json::array({"hello", "auth", "subscribe", "unsubscribe", "get_params", "describe", "ping"});
     json ops_control =
-        json::array({"push", "impact", "avatar", "set_params", "trajectory", "disturbance", "world", "record"});
+        json::array({"push", "impact", "avatar", "set_params", "trajectory", "disturbance", "world", "record",
+                     "backend", "arm", "disarm", "land", "kill"});
     return {{"server", {{"name", opt_.server_name}, {"version", kServerVersion}, {"protocol", kProtocolName}}},
             {"session", s.id},
             {"control", s.control},

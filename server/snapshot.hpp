@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,12 +32,32 @@ struct VehicleTruth {
   bool in_contact = false;
 };
 
+// The health of a vehicle's hardware link (phui serve --hardware) when the snapshot was
+// taken; times and ages on the link's clock.
+struct LinkFrame {
+  double t_s = 0.0;               // link clock
+  bool connected = false;         // frames from the vehicle within the link timeout
+  bool healthy = false;           // the switch precondition (LinkHealth::healthy)
+  std::string reason;             // first failing check ("" when healthy)
+  double link_age_s = 1e9;        // since the last frame
+  double heartbeat_age_s = 1e9;   // since the last HEARTBEAT
+  double pose_age_s = 1e9;        // since the last pose sample
+  bool armed = false;             // as the vehicle reports it
+  bool offboard = false;          // in the mode that follows our setpoints
+  uint32_t custom_mode = 0;
+  std::string failsafe = "nominal";  // nominal | hold | land | killed
+  uint32_t button_mask = 0;       // bit i: sensor i+1 masked as stuck
+  uint64_t frames_rx = 0, rx_errors = 0, setpoints_tx = 0;
+};
+
 struct VehicleFrame {
   std::string name;
   bool armed = true;
   Measurement measurement;   // what the stack saw (including the ring readings)
   StackTelemetry telemetry;  // every intermediate quantity of the stack
-  VehicleTruth truth;
+  VehicleTruth truth;        // on hardware: the measured state, forces zero (no ground truth)
+  std::string backend = "sim";    // "sim" | "hardware": where measurement/telemetry come from
+  std::optional<LinkFrame> link;  // set when the vehicle has a hardware link
 };
 
 struct AvatarFrame {

@@ -30,6 +30,18 @@ const char* const kFlagNames[] = {"bad_measurement",    "split_fallback",  "refe
                                   "mixer_saturated",    "tilt_limited",    "integrator_clamped",
                                   "disarmed",           "pose_invalid"};
 
+void link_json(JsonWriter& w, const LinkFrame& l) {
+  w.key("link").begin_object();
+  w.field("t_s", l.t_s).field("connected", l.connected).field("healthy", l.healthy).field("reason", l.reason);
+  w.field("link_age_s", l.link_age_s).field("heartbeat_age_s", l.heartbeat_age_s).field("pose_age_s", l.pose_age_s);
+  w.field("armed", l.armed).field("offboard", l.offboard).field("custom_mode", l.custom_mode);
+  w.field("failsafe", l.failsafe).field("button_mask", l.button_mask);
+  w.field("frames_rx", static_cast<unsigned long long>(l.frames_rx));
+  w.field("rx_errors", static_cast<unsigned long long>(l.rx_errors));
+  w.field("setpoints_tx", static_cast<unsigned long long>(l.setpoints_tx));
+  w.end_object();
+}
+
 }  // namespace
 
 std::string flag_names_json(uint32_t flags) {
@@ -77,6 +89,8 @@ std::string encode_world_frame(const Snapshot& s) {
     w.end_array();
     w.field("in_contact", v.truth.in_contact);
     w.field("p_a_W_m", v.telemetry.p_a_W);
+    w.field("backend", v.backend);
+    if (v.link) link_json(w, *v.link);
     w.end_object();
   }
   w.end_array();
@@ -102,7 +116,8 @@ std::string encode_vehicle_frame(const VehicleFrame& v, double t_s) {
   out.reserve(4096);
   JsonWriter w(out);
   w.begin_object();
-  w.field("name", v.name).field("t_s", t_s).field("armed", v.armed);
+  w.field("name", v.name).field("t_s", t_s).field("armed", v.armed).field("backend", v.backend);
+  if (v.link) link_json(w, *v.link);
 
   // what the stack saw
   w.key("measured").begin_object();

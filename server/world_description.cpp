@@ -18,6 +18,12 @@ const AvatarDescription* WorldDescription::find_avatar(const std::string& name) 
   return nullptr;
 }
 
+const VehicleDescription* WorldDescription::first_on_hardware() const {
+  for (const auto& v : vehicles)
+    if (v.on_hardware()) return &v;
+  return nullptr;
+}
+
 nlohmann::json ring_to_json(const RingParams& ring) {
   nlohmann::json sensors = nlohmann::json::array();
   for (std::size_t i = 0; i < ring.sensors.size(); ++i) {
@@ -37,12 +43,19 @@ nlohmann::json to_json(const WorldDescription& d) {
   for (const auto& v : d.vehicles) {
     nlohmann::json rotors = nlohmann::json::array();
     for (const auto& r : v.params.rotors) rotors.push_back({{"position_B_m", vec(r.position_B_m)}, {"spin", r.spin}});
-    vehicles.push_back({{"name", v.name},
-                        {"mass_kg", v.params.mass_kg},
-                        {"arm_length_m", v.params.arm_length_m},
-                        {"control_rate_Hz", v.params.control_rate_Hz},
-                        {"rotors", rotors},
-                        {"ring", ring_to_json(v.params.ring)}});
+    nlohmann::json one = {{"name", v.name},
+                          {"mass_kg", v.params.mass_kg},
+                          {"arm_length_m", v.params.arm_length_m},
+                          {"control_rate_Hz", v.params.control_rate_Hz},
+                          {"rotors", rotors},
+                          {"ring", ring_to_json(v.params.ring)},
+                          {"backend", v.backend}};
+    if (v.hardware)
+      one["hardware"] = {{"link", v.hardware->link},
+                         {"pose_source", v.hardware->pose_source},
+                         {"setpoints", v.hardware->setpoints},
+                         {"autopilot", v.hardware->autopilot}};
+    vehicles.push_back(std::move(one));
   }
   nlohmann::json avatars = nlohmann::json::array();
   for (const auto& a : d.avatars) avatars.push_back({{"name", a.name}});

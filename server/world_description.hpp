@@ -5,6 +5,7 @@
 // version. Requests are validated against it on the network threads.
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,9 +15,20 @@
 
 namespace phui::server {
 
+// A hardware link attached to a vehicle (phui serve --hardware NAME=...).
+struct HardwareDescription {
+  std::string link;         // the transport ("udp 127.0.0.1:14550 (peer learned)", "serial /dev/ttyACM0 921600")
+  std::string pose_source;  // "mocap" (+ " udp 127.0.0.1:14560") | "autopilot"
+  std::string setpoints;    // "attitude" | "direct"
+  std::string autopilot;    // "px4" | "ardupilot"
+};
+
 struct VehicleDescription {
   std::string name;
   VehicleParams params;  // the stack's current (nominal) parameters
+  std::string backend = "sim";                // what flies it now: "sim" | "hardware"
+  std::optional<HardwareDescription> hardware;  // unset: no hardware link (hardware ops unavailable)
+  bool on_hardware() const { return backend == "hardware"; }
 };
 
 struct AvatarDescription {
@@ -44,6 +56,8 @@ struct WorldDescription {
 
   const VehicleDescription* find_vehicle(const std::string& name) const;
   const AvatarDescription* find_avatar(const std::string& name) const;
+  // The first vehicle flying on hardware, or nullptr.
+  const VehicleDescription* first_on_hardware() const;
 };
 
 // The description as sent in `hello` and `world_changed` (vehicles with ring geometry,

@@ -5,8 +5,10 @@
 #include <cmath>
 #include <ctime>
 #include <filesystem>
+#include <limits>
 
 #include "server/command_parser.hpp"
+#include "server/mavlink/hardware_link.hpp"
 #include "vehicles/vehicle_params_json.hpp"
 
 namespace phui::server {
@@ -45,6 +47,27 @@ const char* failsafe_name(uint32_t bit) {
   }
 }
 
+const char* command_name(uint16_t command) {
+  switch (command) {
+    case mavlink::mav::kCmdNavLand: return "nav_land";
+    case mavlink::mav::kCmdDoSetMode: return "do_set_mode";
+    case mavlink::mav::kCmdComponentArmDisarm: return "component_arm_disarm";
+    default: return "other";
+  }
+}
+
+mavlink::HardwareOp hardware_op(HardwareAction a) {
+  switch (a) {
+    case HardwareAction::ToHardware: return mavlink::HardwareOp::SwitchToHardware;
+    case HardwareAction::ToSim: return mavlink::HardwareOp::SwitchToSim;
+    case HardwareAction::Arm: return mavlink::HardwareOp::Arm;
+    case HardwareAction::Disarm: return mavlink::HardwareOp::Disarm;
+    case HardwareAction::Land: return mavlink::HardwareOp::Land;
+    case HardwareAction::Kill: return mavlink::HardwareOp::Kill;
+  }
+  return mavlink::HardwareOp::Kill;
+}
+
 // `path` resolved inside one of `roots` (canonical), or "" if it is not.
 std::string resolve_in_roots(const std::string& path, const std::vector<std::string>& roots) {
   std::error_code ec;
@@ -73,6 +96,7 @@ WorldRunner::WorldRunner(const Scenario& scenario, WorldRunnerOptions options)
     : opt_(std::move(options)), scenario_(scenario), events_(opt_.event_capacity) {
   paused_ = opt_.start_paused;
   speed_ = std::clamp(opt_.speed, limits::kMinSpeed, limits::kMaxSpeed);
+  link_wall0_s_ = wall_now_s();
 }
 
 Result<std::unique_ptr<WorldRunner>> WorldRunner::create(const Scenario& scenario, WorldRunnerOptions options) {
@@ -91,6 +115,30 @@ Result<std::unique_ptr<WorldRunner>> WorldRunner::create(const Scenario& scenari
 }
 
 WorldRunner::~WorldRunner() { stop(); }
+
+std::string WorldRunner::attach_hardware(const std::string& vehicle, std::unique_ptr<mavlink::HardwareLink> link,
+                                         HardwareDescription description) {
+  const std::string where = "hardware link of \"" + vehicle + "\"";
+  if (started_) return where + ": attach before start()";
+  if (!link) return where + ": no link";
+  const auto id = world_->vehicle_by_name(vehicle);
+  if (!id) {
+    std::string list;
+    for (VehicleId v : world_->vehicle_ids()) list += (list.empty() ? "" : ", ") + world_->vehicle(v).name;
+    return where + ": the scenario has no vehicle \"" + vehicle + "\" (vehicles: " + (list.empty() ? "none" : list) + ")";
+  }
+  if (hardware_of(vehicle)) return where + ": the vehicle already has one";
+  auto h = std::make_unique<Hardware>();
+  h->vehicle = vehicle;
+  h->link = std::move(link);
+  h->description = std::move(description);
+  h->period_s = 1.0 / world_->vehicle_def(*id).nominal.control_rate_Hz;
+  h->events.reserve(64);
+  hardware_.push_back(std::move(h));
+  publish_description();
+  publish_snapshot();
+  return "";
+}
 
 std::string WorldRunner::build_world(const Scenario& scenario) {
   WorldDef wd = scenario.world;
@@ -123,7 +171,13 @@ std::string WorldRunner::build_world(const Scenario& scenario) {
     }
   }
   // only now replace the running world (a failed load keeps the old one)
+  if (world_) sim_link_base_s_ += world_->time_s();  // the link clock never runs backwards
   world_ = std::move(w);
+  // a vehicle on hardware keeps its twin out of the physics (reset/load are refused while
+  // one is, so this only keeps the invariant)
+  for (auto& h : hardware_)
+    if (h->twin)
+      if (auto vid = world_->vehicle_by_name(h->vehicle)) world_->remove_vehicle(*vid);
   world_events_.reserve(1024);
   last_flags_.clear();
   publish_every_ = std::max<int64_t>(1, std::llround(1.0 / (world_->dt_s() * opt_.telemetry_rate_Hz)));
@@ -165,6 +219,21 @@ SubmitResult WorldRunner::submit(CommandEnvelope cmd) {
   if (const auto* r = std::get_if<RecordCommand>(&q.env.command)) {
     if (r->start && recording_) return SubmitResult::refused(ErrorCode::Failed, "record: already recording");
     if (!r->start && !recording_) return SubmitResult::refused(ErrorCode::Failed, "record: not recording");
+  }
+  if (const auto* hc = std::get_if<HardwareCommand>(&q.env.command); hc && hc->action == HardwareAction::ToHardware) {
+    // what the latest snapshot already tells; the world thread decides for good
+    const auto snap = latest();
+    const int i = snap->find_vehicle(hc->vehicle);
+    if (i >= 0) {
+      const VehicleFrame& f = snap->vehicles[static_cast<std::size_t>(i)];
+      if (f.backend == "sim" && f.link && !f.link->healthy)
+        return SubmitResult::refused(ErrorCode::Failed, "backend: refused (link_unhealthy): the hardware link of \"" +
+                                                            hc->vehicle + "\" is not healthy: " + f.link->reason);
+    }
+    if (snap->world.paused || snap->world.speed != 1.0)
+      return SubmitResult::refused(ErrorCode::Failed,
+                                   "backend: refused: a vehicle on hardware flies in real time: resume the world and "
+                                   "set speed 1 first");
   }
   if (const auto* d = std::get_if<DisturbanceCommand>(&q.env.command); d && d->kind == DisturbanceKind::Wind)
     return SubmitResult::refused(ErrorCode::NotAvailable,
@@ -218,9 +287,12 @@ void WorldRunner::loop() {
     }
     apply_commands();
 
-    if (paused_ && pending_steps_ == 0) {  // wait for a command
+    service_links();  // hardware links tick on their own clock, paused or not
+
+    if (paused_ && pending_steps_ == 0) {  // wait for a command (or the next link tick)
+      const double wake = std::min(wall_now_s() + 0.05, next_link_tick_wall_s());
       std::unique_lock lock(queue_mu_);
-      wake_.wait_for(lock, std::chrono::milliseconds(50), [&] { return stop_requested_ || !queue_.empty(); });
+      wake_.wait_until(lock, wall_time_point(wake), [&] { return stop_requested_ || !queue_.empty(); });
       continue;
     }
     if (pending_steps_ > 0) {  // single-stepping: as fast as possible, in batches
@@ -238,7 +310,9 @@ void WorldRunner::loop() {
     const int64_t due = anchor_step_ + static_cast<int64_t>(std::floor((now - anchor_wall_s_) * speed_ / dt));
     int64_t n = due - world_->step_count();
     if (n <= 0) {
-      const double next_wall = anchor_wall_s_ + static_cast<double>(world_->step_count() + 1 - anchor_step_) * dt / speed_;
+      const double next_wall = std::min(
+          anchor_wall_s_ + static_cast<double>(world_->step_count() + 1 - anchor_step_) * dt / speed_,
+          next_link_tick_wall_s());
       std::unique_lock lock(queue_mu_);
       wake_.wait_until(lock, wall_time_point(next_wall), [&] { return stop_requested_ || !queue_.empty(); });
       continue;
@@ -299,6 +373,7 @@ void WorldRunner::after_step() {
     events_.publish(w.time_s(), "error", {{"message", "recording stopped: " + recorder_->error()}});
     stop_recording("error");
   }
+  service_links();
   if (description_dirty_) {
     description_dirty_ = false;
     publish_description();
@@ -365,8 +440,17 @@ void WorldRunner::publish_description() {
   d->features.wind = false;
   for (VehicleId id : world_->vehicle_ids()) {
     const VehicleDef& def = world_->vehicle_def(id);
-    d->vehicles.push_back({def.name, def.nominal});
+    VehicleDescription v{def.name, def.nominal};
+    if (const Hardware* h = hardware_of(def.name)) v.hardware = h->description;
+    d->vehicles.push_back(std::move(v));
   }
+  for (const auto& h : hardware_)  // on hardware: the twin is out of the World
+    if (h->twin) {
+      VehicleDescription v{h->vehicle, h->twin->nominal};
+      v.backend = "hardware";
+      v.hardware = h->description;
+      d->vehicles.push_back(std::move(v));
+    }
   for (AvatarId id : world_->avatar_ids()) {
     const std::string& name = world_->avatar(id).name;
     if (name.rfind(kOperatorPrefix, 0) != 0) d->avatars.push_back({name});
@@ -428,6 +512,26 @@ void WorldRunner::publish_snapshot() {
     f.truth.tau_dis_B_Nm = v.dis_true.tau_B_Nm;
     f.truth.sensor_force_N = v.ring_force_N;
     f.truth.in_contact = v.n_contacts > 0;
+    if (const Hardware* h = hardware_of(v.name)) f.link = link_frame(*h, link_now());
+    s->vehicles.push_back(std::move(f));
+  }
+  for (const auto& h : hardware_) {
+    if (!h->twin) continue;
+    // on hardware: what the HardwareLink's stack saw and did; no ground truth exists, so
+    // `truth` repeats the measured state (forces zero)
+    const mavlink::HardwareLink& link = *h->link;
+    VehicleFrame f;
+    f.name = h->vehicle;
+    f.backend = "hardware";
+    f.armed = link.stack().armed();
+    f.measurement = link.measurement();
+    if (f.measurement.n_sensors == 0) f.measurement.n_sensors = static_cast<int>(h->twin->nominal.ring.sensors.size());
+    f.telemetry = link.stack().telemetry();
+    f.truth.p_W_m = f.measurement.p_W_m;
+    f.truth.v_W_mps = f.measurement.v_W_mps;
+    f.truth.R_WB = f.measurement.R_WB;
+    f.truth.omega_B_radps = f.measurement.omega_B_radps;
+    f.link = link_frame(*h, link_now());
     s->vehicles.push_back(std::move(f));
   }
   for (AvatarId id : w.avatar_ids()) {
@@ -484,6 +588,9 @@ void WorldRunner::apply(Queued& q) {
   const CommandEnvelope& env = q.env;
   const double t = w.time_s();
   auto vehicle_id = [&](const std::string& name) {
+    if (on_hardware(name))
+      throw ProtocolError(ErrorCode::NotAvailable,
+                          env.op + ".vehicle: vehicle \"" + name + "\" flies on hardware (backend hardware)");
     const auto id = w.vehicle_by_name(name);
     if (!id) throw ProtocolError(ErrorCode::UnknownVehicle, env.op + ".vehicle: no vehicle \"" + name + "\" (any more)");
     return *id;
@@ -525,7 +632,11 @@ void WorldRunner::apply(Queued& q) {
           description_dirty_ = true;  // World::set_params lands at the next step boundary
           broadcast("params_changed", {{"vehicle", c.vehicle}, {"params", c.patch}});
         } else if constexpr (std::is_same_v<T, TrajectoryCommand>) {
-          check(w.set_trajectory(vehicle_id(c.vehicle), c.spec));
+          if (Hardware* h = hardware_of(c.vehicle); h && h->twin) {
+            h->link->set_trajectory(c.spec, link_now());  // the hardware vehicle's stack
+          } else {
+            check(w.set_trajectory(vehicle_id(c.vehicle), c.spec));
+          }
           broadcast("trajectory", {{"vehicle", c.vehicle}});
         } else if constexpr (std::is_same_v<T, DisturbanceCommand>) {
           std::vector<VehicleId> targets;
@@ -564,6 +675,8 @@ void WorldRunner::apply(Queued& q) {
           apply_world(q, c);
         } else if constexpr (std::is_same_v<T, RecordCommand>) {
           apply_record(env, c);
+        } else if constexpr (std::is_same_v<T, HardwareCommand>) {
+          apply_hardware(env, c);
         }
       },
       env.command);
@@ -641,6 +754,19 @@ void WorldRunner::apply_world(Queued& q, const WorldCommand& c) {
     events_.publish(world_->time_s(), "world", fields);
     notify();
   };
+  // a vehicle on hardware flies in real time (see command_parser.cpp); checked again here:
+  // a switch may have landed after the request was parsed
+  if (const Hardware* h = first_on_hardware()) {
+    const bool refused = c.action == WorldAction::Pause || c.action == WorldAction::Step ||
+                         c.action == WorldAction::Reset || c.action == WorldAction::Load ||
+                         (c.action == WorldAction::Speed && c.speed != 1.0);
+    if (refused)
+      throw ProtocolError(ErrorCode::NotAvailable, "world.action: not available while vehicle \"" + h->vehicle +
+                                                       "\" flies on hardware (switch it back to sim first)");
+  }
+  if (c.action == WorldAction::RemoveVehicle && hardware_of(c.vehicle))
+    throw ProtocolError(ErrorCode::NotAvailable,
+                        "world.vehicle: vehicle \"" + c.vehicle + "\" has a hardware link: it cannot be removed");
   switch (c.action) {
     case WorldAction::Pause:
       paused_ = true;
@@ -772,6 +898,158 @@ void WorldRunner::stop_recording(const std::string& why) {
   metrics_.reset();
   recording_ = false;
   notify();
+}
+
+}  // namespace phui::server
+
+// ---- hardware links (world thread) -------------------------------------------------------------
+
+namespace phui::server {
+
+WorldRunner::Hardware* WorldRunner::hardware_of(const std::string& vehicle) const {
+  for (const auto& h : hardware_)
+    if (h->vehicle == vehicle) return h.get();
+  return nullptr;
+}
+
+bool WorldRunner::on_hardware(const std::string& vehicle) const {
+  const Hardware* h = hardware_of(vehicle);
+  return h && h->twin.has_value();
+}
+
+const WorldRunner::Hardware* WorldRunner::first_on_hardware() const {
+  for (const auto& h : hardware_)
+    if (h->twin) return h.get();
+  return nullptr;
+}
+
+double WorldRunner::link_now() const {
+  if (opt_.link_clock == LinkClock::Sim) return sim_link_base_s_ + world_->time_s();
+  return wall_now_s() - link_wall0_s_;
+}
+
+double WorldRunner::next_link_tick_wall_s() const {
+  if (opt_.link_clock == LinkClock::Sim || hardware_.empty()) return std::numeric_limits<double>::infinity();
+  double next = std::numeric_limits<double>::infinity();
+  for (const auto& h : hardware_) next = std::min(next, link_wall0_s_ + std::max(h->next_tick_s, 0.0));
+  return next;
+}
+
+// Ticks every link whose control period is due (at most once per call: after a stall the
+// next tick simply sees the longer dt, as a real control loop would).
+void WorldRunner::service_links() {
+  if (hardware_.empty()) return;
+  const double t = link_now();
+  for (auto& hp : hardware_) {
+    Hardware& h = *hp;
+    if (t + 1e-9 < h.next_tick_s) continue;
+    h.link->tick(t);
+    h.next_tick_s = h.next_tick_s < -1e299 ? t + h.period_s : h.next_tick_s + h.period_s;
+    if (h.next_tick_s <= t + 1e-9) h.next_tick_s = t + h.period_s;
+    publish_link_events(h);
+  }
+}
+
+void WorldRunner::publish_link_events(Hardware& h) {
+  h.events.clear();
+  h.link->drain_events(h.events);
+  if (h.events.empty()) return;
+  const double t = world_->time_s();
+  for (const mavlink::LinkEvent& e : h.events) {
+    json f = {{"vehicle", h.vehicle}, {"kind", mavlink::to_string(e.kind)}, {"link_t_s", e.t_s}};
+    if (!e.detail.empty()) f["detail"] = e.detail;
+    if (e.command != 0) {
+      f["command"] = e.command;
+      f["command_name"] = command_name(e.command);
+    }
+    if (e.kind == mavlink::LinkEventKind::CommandAccepted || e.kind == mavlink::LinkEventKind::CommandRejected)
+      f["result"] = e.result;
+    if (e.sensor > 0) f["sensor"] = e.sensor;
+    if (e.kind == mavlink::LinkEventKind::BackendSwitched)
+      f["backend"] = e.detail.find("-> hardware") != std::string::npos ? "hardware" : "sim";
+    events_.publish(t, "link", f);
+  }
+  notify();
+}
+
+LinkFrame WorldRunner::link_frame(const Hardware& h, double t) const {
+  const mavlink::HardwareLink& link = *h.link;
+  const LinkStatus st = link.backend().status(t);
+  const mavlink::LinkHealth health = link.health(t);
+  LinkFrame f;
+  f.t_s = t;
+  f.connected = st.connected;
+  f.healthy = health.healthy();
+  f.reason = health.reason;
+  f.link_age_s = std::min(st.link_age_s, 1e9);
+  f.heartbeat_age_s = std::min(st.heartbeat_age_s, 1e9);
+  f.pose_age_s = std::min(st.pose_age_s, 1e9);
+  f.armed = st.armed;
+  f.offboard = st.offboard;
+  f.custom_mode = st.custom_mode;
+  f.failsafe = mavlink::to_string(link.failsafe_state());
+  f.button_mask = link.failsafe().button_mask();
+  f.frames_rx = st.frames_rx;
+  f.rx_errors = st.rx_errors;
+  f.setpoints_tx = st.setpoints_tx;
+  return f;
+}
+
+void WorldRunner::apply_hardware(const CommandEnvelope& env, const HardwareCommand& c) {
+  Hardware* h = hardware_of(c.vehicle);
+  if (!h)
+    throw ProtocolError(ErrorCode::NotAvailable, env.op + ".vehicle: vehicle \"" + c.vehicle + "\" has no hardware link");
+  if (c.action == HardwareAction::ToHardware && !h->twin) {
+    if (paused_ || speed_ != 1.0)
+      throw ProtocolError(ErrorCode::Failed, "backend: refused: a vehicle on hardware flies in real time: resume the "
+                                             "world and set speed 1 first");
+    if (!world_->vehicle_by_name(c.vehicle))
+      throw ProtocolError(ErrorCode::UnknownVehicle, "backend.vehicle: no vehicle \"" + c.vehicle + "\" (any more)");
+  }
+  const mavlink::OpResult r = h->link->request(hardware_op(c.action), link_now());
+  // the backend follows the link: the twin leaves the physics exactly while on hardware
+  if (h->link->on_hardware() && !h->twin) take_twin_out(*h);
+  else if (!h->link->on_hardware() && h->twin) put_twin_back(*h);
+  publish_link_events(*h);
+  if (!r.ok)
+    throw ProtocolError(r.code == "bad_request" ? ErrorCode::InvalidField : ErrorCode::Failed,
+                        env.op + ": refused (" + r.code + "): " + r.message);
+}
+
+void WorldRunner::take_twin_out(Hardware& h) {
+  World& w = *world_;
+  const auto id = w.vehicle_by_name(h.vehicle);
+  if (!id) return;
+  VehicleDef def = w.vehicle_def(*id);
+  const VehicleSnapshot& v = w.vehicle(*id);
+  // frozen as it is now, at rest, hovering where it was
+  def.p_W_m = v.p_W_m;
+  def.R_WB = v.R_WB;
+  def.v_W_mps = Vec3::Zero();
+  def.omega_B_radps = Vec3::Zero();
+  def.trajectory = TrajectorySpec{};
+  def.trajectory.kind = TrajectoryKind::Hover;
+  def.trajectory.position_W_m = v.p_W_m;
+  def.trajectory.yaw_rad = yaw_of(v.R_WB);
+  def.armed = v.armed;
+  if (auto hand = w.avatar_by_name(kOperatorPrefix + h.vehicle)) w.remove_avatar(*hand);
+  w.remove_vehicle(*id);
+  last_flags_.erase(h.vehicle);
+  h.twin = std::move(def);
+  publish_description();
+}
+
+void WorldRunner::put_twin_back(Hardware& h) {
+  if (!h.twin) return;
+  Result<VehicleId> id = world_->add_vehicle(*h.twin);
+  if (!id)
+    events_.publish(world_->time_s(), "error",
+                    {{"vehicle", h.vehicle}, {"message", "backend sim: the simulated twin of \"" + h.vehicle +
+                                                             "\" could not be put back: " + id.error()}});
+  else if (metrics_)
+    metrics_->add_vehicle(*world_, id.value());
+  h.twin.reset();
+  publish_description();
 }
 
 }  // namespace phui::server

@@ -20,6 +20,19 @@
 // The operator's hand: `push`/`impact` without an avatar use a hidden avatar per vehicle
 // ("op-<vehicle>", not listed in the description), placed just outside the ring point it
 // is about to press, so the push starts at once and never has to travel around the ring.
+//
+// Hardware links (attach_hardware, phui serve --hardware; docs/hardware.md): the runner
+// owns each vehicle's HardwareLink on the world thread and ticks it at the vehicle's
+// control rate on the link clock — wall time (LinkClock::Wall: seconds since the runner
+// was made, independent of pause and speed; the real vehicle does not pause) or the
+// world's sim time (LinkClock::Sim: lockstep with an emulator in tests). It ticks whether
+// the vehicle is on sim or on hardware (health, the zero-thrust setpoint stream PX4 wants
+// before offboard). The ops backend/arm/disarm/land/kill go to HardwareLink::request;
+// its refusals come back as `command_failed` (code failed, "refused (<OpResult code>)").
+// While a vehicle is on hardware its simulated twin is out of the physics (removed from
+// the World, its definition kept); its snapshot frame (measurement, stack telemetry) comes
+// from the HardwareLink; switched back to sim, the twin returns at rest, hovering where it
+// was taken out. Every LinkEvent is an event {type: "link", vehicle, kind, ...}.
 #include <atomic>
 #include <condition_variable>
 #include <deque>
@@ -37,9 +50,17 @@
 #include "engine/scenario.hpp"
 #include "engine/world.hpp"
 #include "server/simulation_service.hpp"
+#include "server/mavlink/link_event.hpp"
 #include "vehicles/result.hpp"
 
+namespace phui::mavlink {
+class HardwareLink;
+}  // namespace phui::mavlink
+
 namespace phui::server {
+
+// The time base of the hardware links (see the header comment).
+enum class LinkClock { Wall, Sim };
 
 struct WorldRunnerOptions {
   double speed = 1.0;               // real-time factor (sim seconds per wall second)
@@ -54,6 +75,7 @@ struct WorldRunnerOptions {
   std::function<Result<Scenario>(const std::string& path)> load_scenario;
   std::vector<std::string> scenario_roots;  // directories `world load` may read from
   std::size_t event_capacity = 4096;
+  LinkClock link_clock = LinkClock::Wall;  // hardware links' time base
 };
 
 class WorldRunner final : public SimulationService {
@@ -66,7 +88,14 @@ class WorldRunner final : public SimulationService {
   // Starts the world thread (paced stepping). Idempotent.
   void start();
   // Stops and joins the world thread; finishes a recording (summary.json). Idempotent.
+  // The hardware links stay open until the runner is destroyed (their setpoint streams
+  // stop with the thread: the autopilot's own offboard-loss failsafe takes over).
   void stop();
+
+  // Attaches a hardware link to the scenario vehicle `vehicle` (before start(); at most
+  // one per vehicle). "" or what is wrong.
+  std::string attach_hardware(const std::string& vehicle, std::unique_ptr<mavlink::HardwareLink> link,
+                              HardwareDescription description);
 
   // ---- SimulationService ----
   std::shared_ptr<const WorldDescription> describe() const override;
@@ -94,6 +123,17 @@ class WorldRunner final : public SimulationService {
     std::shared_ptr<const Scenario> scenario;  // `world load`: loaded on the network thread
   };
 
+  // One hardware link and the simulated twin it replaces while on hardware.
+  struct Hardware {
+    std::string vehicle;
+    std::unique_ptr<mavlink::HardwareLink> link;
+    HardwareDescription description;
+    double period_s = 0.002;         // the vehicle's control period
+    double next_tick_s = -1e300;     // link clock
+    std::optional<VehicleDef> twin;  // set while on hardware: the twin out of the physics
+    std::vector<mavlink::LinkEvent> events;  // scratch for drain_events
+  };
+
   WorldRunner(const Scenario& scenario, WorldRunnerOptions options);
   std::string build_world(const Scenario& scenario);  // "" or error; replaces world_
   void loop();
@@ -109,6 +149,18 @@ class WorldRunner final : public SimulationService {
   void publish_description();
   void publish_world_events();
   void check_failsafes();
+  // hardware links (world thread)
+  double link_now() const;
+  double next_link_tick_wall_s() const;  // steady-clock seconds (wall_now_s() base); +inf if none
+  void service_links();
+  void publish_link_events(Hardware& h);
+  void apply_hardware(const CommandEnvelope& env, const HardwareCommand& c);
+  void take_twin_out(Hardware& h);
+  void put_twin_back(Hardware& h);
+  Hardware* hardware_of(const std::string& vehicle) const;
+  bool on_hardware(const std::string& vehicle) const;
+  const Hardware* first_on_hardware() const;
+  LinkFrame link_frame(const Hardware& h, double t) const;
   std::string start_recording(const std::string& name);
   void stop_recording(const std::string& why);
   std::optional<AvatarId> operator_hand(const std::string& vehicle, const Vec3& home_W_m);
@@ -149,6 +201,10 @@ class WorldRunner final : public SimulationService {
   std::condition_variable wake_;
   std::deque<Queued> queue_;
   bool stop_requested_ = false;  // guarded by queue_mu_
+
+  std::vector<std::unique_ptr<Hardware>> hardware_;
+  double link_wall0_s_ = 0.0;     // LinkClock::Wall: wall_now_s() at construction
+  double sim_link_base_s_ = 0.0;  // LinkClock::Sim: sim time of earlier epochs (monotonic link time)
 
   std::atomic<bool> recording_{false};
   EventLog events_;

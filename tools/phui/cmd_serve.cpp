@@ -4,7 +4,10 @@
 // same port. Clean shutdown on SIGINT/SIGTERM (an open recording is finished).
 //   phui serve
 //   phui serve --scenario configs/scenarios/multi-uav.json --port 0 --web web/dist
-// Prints "listening on ws://HOST:PORT" (port 0: the one the system chose) and the token.
+//   phui serve --hardware uav1=udp:14550,mocap=14560    (then: phui emulate-vehicle
+//       --udp 127.0.0.1:14550 --mocap 127.0.0.1:14560, or a real vehicle; docs/hardware.md)
+// Prints "listening on ws://HOST:PORT" (port 0: the one the system chose), the token and
+// one "hardware NAME: ..." line per attached link (with the ports actually bound).
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -19,6 +22,7 @@
 
 #include "engine/scenario.hpp"
 #include "server/default_scenario.hpp"
+#include "server/hardware_spec.hpp"
 #include "server/world_runner.hpp"
 #include "server/ws_server.hpp"
 #include "tools/phui/cli_command.hpp"
@@ -56,6 +60,11 @@ int serve_main(int argc, char** argv) {
       ->check(CLI::Range(1.0, 10000.0));
   app.add_option("--runs-dir", runs_dir, "where `record` writes run directories");
   CLI::Option* seed_opt = app.add_option("--seed", seed, "replace the scenario's world seed");
+  std::vector<std::string> hardware;
+  app.add_option("--hardware", hardware,
+                 "attach a hardware link to a vehicle (repeatable): NAME=udp:LISTEN_PORT[:HOST:PORT] or "
+                 "NAME=serial:DEVICE[:BAUD], then ,mocap=PORT ,bind=HOST ,body=N ,autopilot=px4|ardupilot "
+                 ",setpoints=attitude|direct ,flow=on (docs/hardware.md)");
   CLI11_PARSE(app, argc, argv);
 
   if (token.empty())
@@ -94,10 +103,41 @@ int serve_main(int argc, char** argv) {
   if (!scenario_path.empty())
     wo.scenario_roots.push_back(std::filesystem::absolute(scenario_path).parent_path().string());
   if (std::filesystem::is_directory("configs/scenarios")) wo.scenario_roots.push_back("configs/scenarios");
+  std::vector<phui::server::HardwareSpec> hardware_specs;
+  for (const std::string& text : hardware) {
+    auto spec = phui::server::parse_hardware_spec(text);
+    if (!spec) {
+      std::fprintf(stderr, "phui serve: %s\n", spec.error().c_str());
+      return 2;
+    }
+    hardware_specs.push_back(std::move(spec).value());
+  }
   auto runner = phui::server::WorldRunner::create(scenario, wo);
   if (!runner) {
     std::fprintf(stderr, "phui serve: %s\n", runner.error().c_str());
     return 1;
+  }
+  std::vector<std::string> hardware_lines;
+  for (const auto& spec : hardware_specs) {
+    const auto description = runner.value()->describe();  // keeps *v alive
+    const auto* v = description->find_vehicle(spec.vehicle);
+    if (!v) {
+      std::fprintf(stderr, "phui serve: --hardware %s: the scenario has no vehicle \"%s\"\n", spec.vehicle.c_str(),
+                   spec.vehicle.c_str());
+      return 1;
+    }
+    auto opened = phui::server::open_hardware(spec, v->params);
+    if (!opened) {
+      std::fprintf(stderr, "phui serve: %s\n", opened.error().c_str());
+      return 1;
+    }
+    const phui::server::HardwareDescription d = opened.value().description;
+    if (std::string e = runner.value()->attach_hardware(spec.vehicle, std::move(opened.value().link), d); !e.empty()) {
+      std::fprintf(stderr, "phui serve: %s\n", e.c_str());
+      return 1;
+    }
+    hardware_lines.push_back("hardware " + spec.vehicle + ": MAVLink " + d.link + ", pose " + d.pose_source + ", " +
+                             d.setpoints + " setpoints (" + d.autopilot + "); on sim until {\"op\":\"backend\",\"to\":\"hardware\"}");
   }
 
   phui::server::ServerOptions so;
@@ -122,6 +162,7 @@ int serve_main(int argc, char** argv) {
   std::printf("listening on ws://%s\n", where.c_str());
   if (!web.empty()) std::printf("web client: http://%s/\n", where.c_str());
   std::printf("token: %s%s\n", token.c_str(), token_generated ? " (random; set --token or PHUI_TOKEN to choose)" : "");
+  for (const std::string& line : hardware_lines) std::printf("%s\n", line.c_str());
   std::printf("control: send {\"op\":\"hello\",\"token\":\"...\"} or connect with ?token=...; Ctrl-C stops\n");
   std::fflush(stdout);
 
