@@ -7,8 +7,8 @@
 //   memory   — process RSS growth over the run, and the most any client had queued
 //              (with one client that subscribes to everything and never reads)
 //   pacing   — sim seconds per wall second, and how often the world dropped its debt
-// Every client subscribes to every vehicle channel at 50 Hz (10 × 50 = 500 messages of
-// ~3.5 kB per second each). The world is a real WorldRunner (Bullet, stacks, sensors)
+// Every client subscribes to every vehicle channel at the case's rate (10 vehicles at 50 Hz:
+// 500 messages of ~3.5 kB per second each). The world is a real WorldRunner (Bullet, stacks, sensors)
 // paced to real time. Run time: PHUI_BENCH_SECONDS (default 10) after 1 s of warm-up.
 //   build/bench_server --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
@@ -114,7 +114,7 @@ void BM_ServerStream(benchmark::State& state) {
   const int n_vehicles = static_cast<int>(state.range(0));
   const int n_clients = static_cast<int>(state.range(1));
   const bool stalled_client = state.range(2) != 0;
-  const double rate_Hz = 50.0;
+  const double rate_Hz = static_cast<double>(state.range(3));
   const char* env = std::getenv("PHUI_BENCH_SECONDS");
   const double seconds = env ? std::atof(env) : 10.0;
 
@@ -153,7 +153,7 @@ void BM_ServerStream(benchmark::State& state) {
       websocketpp::lib::error_code ec;
       auto con = ep.get_connection(url, ec);
       con->set_open_handler([&, con, is_stalled](websocketpp::connection_hdl) {
-        const int k = is_stalled ? 250 : static_cast<int>(rate_Hz);
+        const int k = is_stalled ? 250 : static_cast<int>(rate_Hz);  // the stalled one asks for everything
         for (int v = 0; v < n_vehicles; ++v)
           con->send("{\"op\":\"subscribe\",\"channel\":\"vehicle/uav" + std::to_string(v + 1) + "\",\"rate_Hz\":" +
                     std::to_string(k) + "}");
@@ -225,8 +225,19 @@ void BM_ServerStream(benchmark::State& state) {
     state.counters["dropped_frames"] = static_cast<double>(st.hub.telemetry_dropped);
   }
 }
-// (vehicles, clients, with a stalled client)
-BENCHMARK(BM_ServerStream)->Args({10, 50, 1})->Args({10, 50, 0})->Args({10, 10, 0})->Args({10, 0, 0})->Iterations(1)->UseManualTime()->Unit(benchmark::kSecond);
+// (vehicles, clients, with a stalled client, subscription rate Hz): the server issue's case
+// (10 vehicles at 50 Hz to 50 clients, with and without a stalled one), references with
+// fewer clients, and the scale issue's (100 vehicles, 20 clients at 30 Hz)
+BENCHMARK(BM_ServerStream)
+    ->Args({10, 50, 1, 50})
+    ->Args({10, 50, 0, 50})
+    ->Args({10, 10, 0, 50})
+    ->Args({10, 0, 0, 50})
+    ->Args({100, 20, 0, 30})
+    ->Args({100, 0, 0, 30})
+    ->Iterations(1)
+    ->UseManualTime()
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 }  // namespace phui::server

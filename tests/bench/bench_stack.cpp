@@ -3,6 +3,10 @@
 //   BM_SplitFast/N, BM_SplitCgalReduced/N, BM_SplitCgalPaper/N   wrench split (§5.2) with
 //       N = 1…8 active sensors of the paper ring, cycling over a fixed set of realistic
 //       inputs; counters: heap allocations and solver iterations per solve.
+//   BM_StackStep/A   one full Stack::step (observer → split → admittance → tracker →
+//       mixer, §5–6) at 500 Hz, replaying a recorded closed-loop flight of the ideal rigid
+//       body (tests/vehicles/rigid_body_sim.hpp): A = 0 hover without contact, A = 1 a 2 N
+//       push on s3 (button active, split and admittance working); counter: allocs/step.
 //
 // Every benchmark runs 5 repetitions and reports aggregates; after the run a summary table
 // prints the median CPU times (robust on a shared machine; for this single-threaded code
@@ -22,6 +26,8 @@
 #include <vector>
 
 #include "engine/rng.hpp"
+#include "tests/vehicles/rigid_body_sim.hpp"
+#include "vehicles/stack.hpp"
 #include "vehicles/wrench_splitter.hpp"
 
 // The test suite's counting replacement of the global operator new/delete (a pure counter
@@ -114,9 +120,65 @@ void BM_SplitCgalReduced(benchmark::State& state) {
 }
 void BM_SplitCgalPaper(benchmark::State& state) { run_split(state, SplitSolver::Cgal, SplitFormulation::Paper); }
 
+// ---- full stack step ----
+
+constexpr double kStackDt = 1.0 / 500.0;
+
+// A recorded closed loop of the ideal rigid body under the stack, hovering at 1 m; with
+// `push`, a 2 N horizontal force pushes along −N_3 through s3 from t = 1 s (button active):
+// the stack sees a real residual, one active sensor, and the admittance reference moving.
+const std::vector<Measurement>& recorded_flight(bool push) {
+  static std::map<bool, std::vector<Measurement>> cache;
+  auto& log = cache[push];
+  if (!log.empty()) return log;
+  const VehicleParams p = default_vehicle_params();
+  phui::test::RigidBodySim sim(p, true);
+  sim.p_W = Vec3(0, 0, 1);
+  sim.set_hover_rotors();
+  Stack stack(p);
+  stack.reset(sim.measurement());
+  stack.set_armed(true);
+  const int s3 = 2;  // sensor s3 (0-based index)
+  const Vec3 N3_B = p.ring.sensors[s3].normal_B;
+  for (int k = 0; k < 2500; ++k) {
+    const bool pressed = push && sim.t >= 1.0;
+    sim.F_ext_W = pressed ? Vec3(2.0 * N3_B.x(), 2.0 * N3_B.y(), 0.0) : Vec3::Zero();
+    Measurement m = sim.measurement();
+    m.t_s = sim.t;
+    m.n_sensors = static_cast<int>(p.ring.sensors.size());
+    m.ring[s3].active = pressed;
+    if (k >= 1000) log.push_back(m);  // steady state (after the push has started)
+    sim.rotor_cmd = stack.step(m, kStackDt).rotor_speed_radps;
+    for (int sub = 0; sub < 2; ++sub) sim.step(kStackDt / 2);
+  }
+  return log;
+}
+
+void BM_StackStep(benchmark::State& state) {
+  const bool push = state.range(0) != 0;
+  const std::vector<Measurement>& log = recorded_flight(push);
+  const VehicleParams p = default_vehicle_params();
+  Stack stack(p);
+  stack.reset(log.front());
+  stack.set_armed(true);
+  size_t k = 0;
+  int failures = 0;
+  const AllocationCounter allocations;
+  for (auto _ : state) {
+    const Command& c = stack.step(log[k], kStackDt);
+    benchmark::DoNotOptimize(c.rotor_speed_radps.data());
+    failures += !std::isfinite(c.rotor_speed_radps[0]);
+    k = k + 1 == log.size() ? 0 : k + 1;
+  }
+  state.counters["allocs/solve"] = allocations.per_iteration(state);
+  if (push && stack.telemetry().split.n_active != 1) state.SkipWithError("s3 is not active in the replay");
+  if (failures > 0) state.SkipWithError("non-finite rotor command");
+}
+
 BENCHMARK(BM_SplitFast)->DenseRange(1, 8)->Apply(standard)->MinTime(0.05);
 BENCHMARK(BM_SplitCgalReduced)->DenseRange(1, 8)->Apply(standard)->MinTime(0.1);
 BENCHMARK(BM_SplitCgalPaper)->DenseRange(1, 8)->Apply(standard)->MinTime(0.2);
+BENCHMARK(BM_StackStep)->Arg(0)->Arg(1)->Apply(standard)->MinTime(0.1);
 
 // ---- summary ----
 

@@ -11,12 +11,15 @@
 #include <vector>
 
 #include "engine/rng.hpp"
+#include "tests/case_stride.hpp"
 #include "vehicles/split_cgal_solver.hpp"
 #include "vehicles/split_fast_solver.hpp"
 #include "vehicles/wrench_splitter.hpp"
 
 namespace phui {
 namespace {
+
+using test::case_stride;
 
 constexpr double kDeg = kPi / 180.0;
 constexpr double kW = 50.0;  // paper's weight (eq. 29)
@@ -176,7 +179,7 @@ TEST(WrenchSplitter, FastEqualsCgalReducedOnTenThousandRandomCases) {
   const SplitterParams params = params_for(SplitSolver::Fast);
   int cases_with_lower_active = 0, cases_with_upper_active = 0, cases_all_interior = 0;
   int max_iterations = 0;
-  for (int c = 0; c < 10000; ++c) {
+  for (int c = 0; c < 10000; c += case_stride()) {
     const int n = 1 + static_cast<int>(rng.next_u64() % 8);
     const RandomCase rc = random_paper_ring_case(rng, n);
     const SplitProblem p = build_ok(rc.ring, params, rc.input);
@@ -197,9 +200,9 @@ TEST(WrenchSplitter, FastEqualsCgalReducedOnTenThousandRandomCases) {
     max_iterations = std::max(max_iterations, fast.iterations);
   }
   // the random set really exercises both kinds of bounds and the interior
-  EXPECT_GT(cases_with_lower_active, 2000);
-  EXPECT_GT(cases_with_upper_active, 1000);
-  EXPECT_GT(cases_all_interior, 250);  // all f_i inside their bounds: rarer with many sensors
+  EXPECT_GT(cases_with_lower_active, 2000 / case_stride());
+  EXPECT_GT(cases_with_upper_active, 1000 / case_stride());
+  EXPECT_GT(cases_all_interior, 250 / case_stride());  // all f_i inside their bounds: rarer with many sensors
   EXPECT_LT(max_iterations, kFastSplitMaxIterations);
 }
 
@@ -207,7 +210,7 @@ TEST(WrenchSplitter, FastEqualsCgalReducedOnSixteenSensorsIn3D) {
   // kMaxSensors active sensors with non-radial normals: 32 variables, coupled torque rows
   Rng rng(42);
   const SplitterParams params = params_for(SplitSolver::Fast);
-  for (int c = 0; c < 200; ++c) {
+  for (int c = 0; c < 200; c += case_stride()) {
     const RingParams ring = random_3d_ring(rng, kMaxSensors);
     const int n = c < 50 ? kMaxSensors : 1 + static_cast<int>(rng.next_u64() % kMaxSensors);
     const SplitInput in = random_input_for(rng, ring, n);
@@ -227,7 +230,7 @@ TEST(WrenchSplitter, PaperFormReachesTheReducedOptimum) {
   Rng rng(1234);
   const SplitterParams params = params_for(SplitSolver::Cgal);
   const int kCases = 300;
-  for (int c = 0; c < kCases; ++c) {
+  for (int c = 0; c < kCases; c += case_stride()) {
     // mostly small N (the paper form takes ~1 ms at N = 1 and ~100 ms at N = 8)
     const int n = c < 200 ? 1 + c % 2 : c < 280 ? 3 + c % 2 : c < 294 ? 5 + c % 3 : 8;
     const RandomCase rc = random_paper_ring_case(rng, n);
