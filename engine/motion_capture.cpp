@@ -103,17 +103,24 @@ bool MotionCapture::in_dropout(double t_s) const {
   return t_s >= drop_start_s_ && t_s < drop_end_s_;
 }
 
-void MotionCapture::prefetch() const {
-  // (this) => the lines step() reads next requested
-  auto upto = [](const void* a, const void* b) {
-    return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
-  };
-  phui::prefetch(this, upto(this, &windows_));
-  phui::prefetch(&n_windows_, upto(&n_windows_, &queue_));
+namespace {
+size_t bytes_between(const void* a, const void* b) {
+  return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
+}
+}  // namespace
+
+void MotionCapture::prefetch_state() const {
+  // (this) => the lines of its scalar state requested (addresses only, no reads)
+  phui::prefetch(this, bytes_between(this, &windows_));
+  phui::prefetch(&n_windows_, bytes_between(&n_windows_, &queue_));
+  phui::prefetch(&delivered_[0], 2 * sizeof(PoseSample));
+  phui::prefetch(&n_delivered_, bytes_between(&n_delivered_, this + 1));
+}
+
+void MotionCapture::prefetch_queue() const {
+  // (queue head and size) => the entry delivered next and the one captured next
   phui::prefetch(&queue_[static_cast<size_t>(queue_head_)], sizeof(Pending));
   phui::prefetch(&queue_[static_cast<size_t>((queue_head_ + queue_size_) % kMocapQueueCapacity)], sizeof(Pending));
-  phui::prefetch(&delivered_[0], 2 * sizeof(PoseSample));
-  phui::prefetch(&n_delivered_, upto(&n_delivered_, this + 1));
 }
 
 void MotionCapture::step(double t_s, const Vec3& p_W_m, const Mat3& R_WB) {

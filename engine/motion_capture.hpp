@@ -87,10 +87,13 @@ class MotionCapture {
   int64_t rejected_inputs() const { return n_rejected_; }
   int pending_count() const { return queue_size_; }         // captured, not yet delivered
 
-  // Cache hint before step() (engine/prefetch.hpp): the state step() reads — parameters,
-  // counters, the queue's head entry, the first delivered entries — not the whole
-  // ~7 KiB of buffers. Changes nothing.
-  void prefetch() const;
+  // Cache hints before step() (engine/prefetch.hpp), not the whole ~7 KiB of buffers;
+  // they change nothing. prefetch_state(): parameters, counters, the first delivered
+  // entries (computes addresses only: safe to call while this object is not in cache);
+  // prefetch_queue(): the queue entries step() reads next (reads the queue's head and
+  // size: call after prefetch_state() had time to land).
+  void prefetch_state() const;
+  void prefetch_queue() const;
 
  private:
   struct Pending {

@@ -325,7 +325,7 @@ void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
 
 void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post) {
   // (slot, in cache) => the objects it points to requested: plant and Bullet body; for
-  // PostUpdate also the ring sensor, mocap (head), IMU, estimator (head and tail: its
+  // PostUpdate also the ring sensor, mocap (state), IMU, estimator (head and tail: its
   // IMU ring buffer sits in the middle) and the stack object
   if (!s.alive) return;
   prefetch_object(s.plant.get());
@@ -334,7 +334,7 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post) {
   if (!s.disturbances.empty()) prefetch(s.disturbances.data(), s.disturbances.size() * sizeof(Disturbance));
   if (!post) return;
   prefetch_object(s.ring_sensor.get());
-  if (s.mocap) prefetch(s.mocap.get(), 512);
+  if (s.mocap) s.mocap->prefetch_state();
   if (s.imu) prefetch_object(s.imu.get());
   if (s.estimator) {
     const char* e = reinterpret_cast<const char*>(s.estimator.get());
@@ -348,7 +348,7 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post) {
 void World::prefetch_vehicle_deep(const VehicleSlot& s) {
   // (slot and its objects in cache) => what those objects point to: the mocap's queue
   // entries (their index is in its head)
-  if (s.alive && s.mocap) s.mocap->prefetch();
+  if (s.alive && s.mocap) s.mocap->prefetch_queue();
 }
 
 World::World(const WorldDef& def) : def_(def) {
