@@ -148,6 +148,17 @@ TEST_F(SweepCli, ListPrintsOneRunnableCommandPerRun) {
   const Cmd agg = run_phui("sweep \"" + spec + "\" --aggregate");
   EXPECT_EQ(agg.exit_status, 1) << agg.out;
   EXPECT_NE(agg.out.find("3 runs: 1 passed, 0 failed, 0 errors, 2 missing"), std::string::npos) << agg.out;
+  // an array task (--run-index) runs its own run and leaves the finished ones alone
+  const Cmd task = run_phui("sweep \"" + spec + "\" --run-index 2");
+  EXPECT_EQ(task.exit_status, 0) << task.out;
+  EXPECT_TRUE(fs::exists(fs::path(out) / "run-0001" / "summary.json")) << "run 1's result must survive task 2";
+  const Cmd agg2 = run_phui("sweep \"" + spec + "\" --aggregate");
+  EXPECT_NE(agg2.out.find("3 runs: 2 passed, 0 failed, 0 errors, 1 missing"), std::string::npos) << agg2.out;
+  // without prepared directories a task refuses, naming the missing input and the fix
+  const Cmd unprepared = run_phui("sweep \"" + spec + "\" --run-index 0 --out \"" + (dir_ / "fresh").string() + "\"");
+  EXPECT_EQ(unprepared.exit_status, 2) << unprepared.out;
+  EXPECT_NE(unprepared.out.find("input.json is missing"), std::string::npos) << unprepared.out;
+  EXPECT_NE(unprepared.out.find("--list"), std::string::npos) << unprepared.out;
 }
 
 TEST_F(SweepCli, BadSpecsFailBeforeAnyRunNamingTheKey) {

@@ -6,7 +6,8 @@
 //
 //   phui sweep configs/sweeps/sigma.json --jobs 2
 //   phui sweep spec.json --list > commands.txt     # prepare, print one command per run
-//   phui sweep spec.json --run-index 3              # run one of them (cluster array task)
+//   phui sweep spec.json --run-index 3              # run one of them (cluster array task;
+//                                                   #   needs the directories --list prepared)
 //   phui sweep spec.json --aggregate                # collect the table afterwards
 // Spec format and cluster recipes (SLURM array, Kubernetes indexed Job): docs/sweeps.md.
 #include <cstdio>
@@ -59,8 +60,10 @@ int run(int argc, char** argv) {
   }
 
   std::vector<SweepRun> runs;
-  if (aggregate_only) {
-    runs = expand_sweep(spec);  // the same plan, nothing written
+  if (aggregate_only || run_index >= 0) {
+    // the same plan, nothing written: array tasks run concurrently and must neither rewrite
+    // the inputs nor clear the results of runs that have already finished
+    runs = expand_sweep(spec);
   } else {
     Result<std::vector<SweepRun>> prepared = prepare_sweep(spec);
     if (!prepared) {
@@ -80,6 +83,13 @@ int run(int argc, char** argv) {
       return 2;
     }
     const std::vector<SweepRun> one = {runs[static_cast<size_t>(run_index)]};
+    if (std::FILE* in = std::fopen(one[0].input.c_str(), "r")) {
+      std::fclose(in);
+    } else {
+      std::fprintf(stderr, "phui sweep: --run-index %d: %s is missing; prepare the run directories first with "
+                   "`phui sweep %s --list` (with the same --out)\n", run_index, one[0].input.c_str(), spec_path.c_str());
+      return 2;
+    }
     const std::vector<SweepOutcome> o = execute_sweep(one, phui_bin, 1);
     if (!o[0].error.empty()) std::fprintf(stderr, "%s\n", o[0].error.c_str());
     return o[0].exit_code == 0 ? 0 : 1;
