@@ -441,7 +441,10 @@ void WorldRunner::publish_description() {
   for (VehicleId id : world_->vehicle_ids()) {
     const VehicleDef& def = world_->vehicle_def(id);
     VehicleDescription v{def.name, def.nominal};
-    if (const Hardware* h = hardware_of(def.name)) v.hardware = h->description;
+    if (const Hardware* h = hardware_of(def.name)) {
+      v.hardware = h->description;
+      v.hardware->link = h->link->backend().transport().describe();  // with the peer once learned
+    }
     d->vehicles.push_back(std::move(v));
   }
   for (const auto& h : hardware_)  // on hardware: the twin is out of the World
@@ -449,6 +452,7 @@ void WorldRunner::publish_description() {
       VehicleDescription v{h->vehicle, h->twin->nominal};
       v.backend = "hardware";
       v.hardware = h->description;
+      v.hardware->link = h->link->backend().transport().describe();
       d->vehicles.push_back(std::move(v));
     }
   for (AvatarId id : world_->avatar_ids()) {
@@ -981,6 +985,9 @@ LinkFrame WorldRunner::link_frame(const Hardware& h, double t) const {
   f.connected = st.connected;
   f.healthy = health.healthy();
   f.reason = health.reason;
+  // (the link reports "silent for 1e+300 s" for a vehicle never heard from)
+  if (!health.link_ok && st.link_age_s >= 1e9) f.reason = "nothing heard from the vehicle yet";
+  else if (health.link_ok && !health.heartbeat_ok && st.heartbeat_age_s >= 1e9) f.reason = "no HEARTBEAT yet";
   f.link_age_s = std::min(st.link_age_s, 1e9);
   f.heartbeat_age_s = std::min(st.heartbeat_age_s, 1e9);
   f.pose_age_s = std::min(st.pose_age_s, 1e9);
