@@ -4,7 +4,8 @@
 // button lights, F̂_int is plotted and the vehicle yields; changes σ (checked through an
 // independent protocol client); a refused value shows the server's error; replays a run
 // directory written by `phui run`; measures the frame rate with ten vehicles (reported,
-// not asserted); survives a server restart. Screenshots go to PHUI_E2E_OUT
+// not asserted); drives a vehicle's hardware link (`phui serve --hardware` + `phui
+// emulate-vehicle`) from the Hardware panel; survives a server restart. Screenshots go to PHUI_E2E_OUT
 // (default build/web-e2e/).
 //
 //   PHUI_BIN=build/phui node --test --test-concurrency=1 web/tests/e2e.test.mjs
@@ -30,10 +31,10 @@ const TOKEN = 'e2e-token-T';
 
 // ---- a served world ----
 
-async function startServer({ port = 0, scenario = null } = {}) {
+async function startServer({ port = 0, scenario = null, extra = [] } = {}) {
   const args = FAKE
     ? [join(here, 'fake_server.mjs'), '--port', String(port), '--web', dist, '--token', TOKEN, '--vehicles', scenario ? '10' : '2']
-    : ['serve', '--port', String(port), '--web', dist, '--token', TOKEN, ...(scenario ? ['--scenario', scenario] : [])];
+    : ['serve', '--port', String(port), '--web', dist, '--token', TOKEN, ...(scenario ? ['--scenario', scenario] : []), ...extra];
   const proc = spawn(FAKE ? process.execPath : BIN, args, { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'] });
   let log = '';
   const url = await new Promise((res, rej) => {
@@ -348,6 +349,118 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
     }, d.vehicles.map((v) => v.name).sort(), 15_000);
     await page.waitForTimeout(500);
     await shot(page, '06b-scenario-loaded.png');
+  });
+
+  test('hardware link: backend and link health in the status bar, switch, arm, failsafes or a refusal, kill from the Hardware panel', async (t) => {
+    if (FAKE) return t.skip('needs phui serve --hardware and phui emulate-vehicle');
+    const hw = await startServer({ extra: ['--hardware', 'uav1=udp:0,mocap=0'] });
+    const ports = /hardware uav1: MAVLink udp 127\.0\.0\.1:(\d+) .*pose mocap udp 127\.0\.0\.1:(\d+)/.exec(hw.log());
+    assert.ok(ports, `no hardware line in: ${hw.log()}`);
+    const p3 = await browser.context.newPage();
+    await p3.setViewportSize({ width: 1100, height: 700 }); // less software rendering: the link runs in real time
+    p3.on('pageerror', (e) => pageErrors.push(e.message));
+    p3.on('dialog', (d) => d.accept()); // "Arm the real vehicle?"
+    let emu = null;
+    const UAV1 = '[data-status=backends] [data-vehicle=uav1]';
+    const text = (sel) => p3.locator(sel).innerText();
+    const waitText = (sel, re, timeout = 20_000) =>
+      p3.waitForFunction(([s, r]) => new RegExp(r).test(document.querySelector(s)?.textContent ?? ''), [sel, re.source], { timeout, polling: 100 });
+    const enabled = (action, timeout = 20_000) =>
+      p3.waitForFunction((a) => document.querySelector(`[data-action=${a}]`)?.disabled === false, action, { timeout, polling: 100 });
+    const click = async (action) => {
+      await enabled(action);
+      await p3.click(`[data-action=${action}]`);
+    };
+    // a switch the page offered may still be refused if the link stalls in between (the
+    // refusal is shown next to the buttons): the operator tries again
+    const switchTo = async (action, re) => {
+      for (let i = 0; i < 5; i++) {
+        await click(action);
+        try {
+          return await waitText(UAV1, re, 5000);
+        } catch {
+          t.diagnostic(`${action} not taken (${(await hook(p3, () => window.__phui.feedback('hardware'))).text}): ${await text(UAV1)}`);
+        }
+      }
+      assert.fail(`${action} never taken: ${await text(UAV1)}`);
+    };
+    try {
+      await p3.goto(`${hw.url}?token=${TOKEN}`);
+      await waitHook(p3, () => window.__phui?.control().control === true);
+      await p3.selectOption('select[name=vehicle]', 'uav1');
+      // nothing answers the link yet: shown unhealthy, the switch is not offered, kill is
+      await waitText(UAV1, /^uav1: sim · ✗/);
+      assert.equal(await text('[data-status=backends] [data-vehicle=uav2]'), 'uav2: sim');
+      assert.equal(await p3.locator('fieldset[data-section=hardware]').isVisible(), true);
+      assert.equal(await p3.locator('[data-action=backend_hardware]').isDisabled(), true);
+      assert.equal(await p3.locator('[data-action=arm]').isDisabled(), true);
+      assert.equal(await p3.locator('[data-action=kill]').isDisabled(), false);
+      assert.match(await text('[data-status=hardware_why]'), /link not healthy/);
+      await shot(p3, '09-hardware-unhealthy.png');
+
+      emu = spawn(BIN, ['emulate-vehicle', '--udp', `127.0.0.1:${ports[1]}`, '--mocap', `127.0.0.1:${ports[2]}`, '--listen', '0', '--quiet'], { stdio: 'ignore' });
+      await waitText(UAV1, /^uav1: sim · ok · hb/);
+      await switchTo('backend_hardware', /^uav1: hardware/);
+      assert.equal((await hook(p3, () => window.__phui.description())).vehicles.find((v) => v.name === 'uav1').backend, 'hardware');
+      // Wall-clock processes on a loaded machine: a stall of the emulator (> 0.2 s without
+      // a pose) is a real pose loss, and the link lands the vehicle. Either way the page
+      // must show what the link reports; a failsafe latched before the arm is recovered
+      // from as an operator would (kill, to sim, to hardware).
+      const outcomeOf = async () =>
+        (
+          await p3.waitForFunction(
+            (sel) => {
+              const s = document.querySelector(sel)?.textContent ?? '';
+              if (window.__phui.feedback('hardware')?.error) return 'refused';
+              if (/ · (LAND|HOLD)/.test(s)) return 'failsafe';
+              if (/armed · offboard/.test(s) && window.__phui.scene().vehicles.find((v) => v.name === 'uav1')?.position[2] > 0.3) return 'flying';
+              return false;
+            },
+            UAV1,
+            { timeout: 20_000, polling: 100 },
+          )
+        ).jsonValue();
+      let outcome = null;
+      for (let attempt = 0; attempt < 4 && !outcome; attempt++) {
+        if (attempt > 0) {
+          t.diagnostic(`arm not offered (attempt ${attempt}): ${await text(UAV1)}`);
+          await click('kill');
+          await switchTo('backend_sim', /^uav1: sim/);
+          await switchTo('backend_hardware', /^uav1: hardware/);
+        }
+        try {
+          await enabled('arm', 5000);
+          await p3.click('[data-action=arm]', { timeout: 2000 });
+        } catch {
+          continue;
+        }
+        outcome = await outcomeOf().catch(() => null);
+      }
+      assert.ok(outcome, `no outcome of arm: ${await text(UAV1)}`);
+      if (outcome === 'flying') {
+        assert.equal(await p3.locator('[data-action=backend_sim]').isDisabled(), true); // armed: land or kill first
+        await shot(p3, '10-hardware-flying.png');
+        // the autopilot refuses to disarm in flight: the refusal is shown
+        await click('disarm');
+        await waitText('[data-status=error]', /uav1 command_rejected component_arm_disarm/);
+      } else if (outcome === 'refused') {
+        const fb = await hook(p3, () => window.__phui.feedback('hardware'));
+        t.diagnostic(`arm refused (the link stalled on this loaded machine): ${fb.text}`);
+        assert.match(fb.text, /^failed: arm: refused \(/); // shown next to the buttons
+      } else {
+        t.diagnostic(`a link failsafe interrupted the flight (real-time stall on this machine): ${await text(UAV1)}`);
+        await waitText('[data-status=error]', /uav1 (pose_lost|link_lost|hold_entered|land_entered)/);
+      }
+      await click('kill');
+      await waitText(UAV1, /^uav1: hardware .*KILLED/);
+      assert.equal(await p3.locator('[data-action=arm]').isDisabled(), true);
+      await switchTo('backend_sim', /^uav1: sim/);
+      await shot(p3, '11-hardware-back-to-sim.png');
+    } finally {
+      emu?.kill('SIGKILL');
+      await p3.close();
+      await hw.stop();
+    }
   });
 
   test('the page reconnects by itself when the server restarts, control included', async () => {

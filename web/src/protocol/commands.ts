@@ -93,3 +93,16 @@ export function world(action: WorldAction, arg?: number | string): Request {
 export function record(start: boolean, name?: string): Request {
   return start && name ? { op: 'record', action: 'start', name } : { op: 'record', action: start ? 'start' : 'stop' };
 }
+
+// ---- hardware ops (a vehicle with a hardware link, docs/protocol.md) ----
+
+export function backend(vehicle: string, to: 'hardware' | 'sim'): Request {
+  return { op: 'backend', vehicle, to };
+}
+
+export type HardwareOp = 'arm' | 'disarm' | 'land' | 'kill';
+export const HARDWARE_OPS: readonly string[] = ['backend', 'arm', 'disarm', 'land', 'kill'];
+
+export function hardware(op: HardwareOp, vehicle: string): Request {
+  return { op, vehicle };
+}

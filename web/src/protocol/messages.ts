@@ -27,6 +27,16 @@ export interface RotorDescription {
   spin: -1 | 1;
 }
 
+// The hardware link attached to a vehicle (phui serve --hardware, docs/hardware.md).
+export interface HardwareDescription {
+  link: string; // the transport, e.g. "udp 127.0.0.1:14550 <-> 127.0.0.1:40123"
+  pose_source: string; // "mocap udp ..." | "autopilot"
+  setpoints: 'attitude' | 'direct';
+  autopilot: 'px4' | 'ardupilot';
+}
+
+export type BackendName = 'sim' | 'hardware';
+
 export interface VehicleDescription {
   name: string;
   mass_kg: number;
@@ -34,9 +44,8 @@ export interface VehicleDescription {
   control_rate_Hz: number;
   rotors: RotorDescription[];
   ring: RingDescription;
-  // not in the schema yet (hardware issue): shown when the server sends them
-  backend?: string;
-  link?: { healthy?: boolean; message?: string };
+  backend?: BackendName; // what flies it now (absent in recorded runs: sim)
+  hardware?: HardwareDescription; // absent: no hardware link
 }
 
 export interface WorldDescription {
@@ -51,6 +60,25 @@ export interface WorldDescription {
 
 // ---- channel payloads ----
 
+// Health of a vehicle's hardware link at the snapshot (times on the link's clock).
+export interface LinkFrame {
+  t_s: number;
+  connected: boolean;
+  healthy: boolean; // the precondition of the switch to hardware
+  reason: string; // first failing check, '' when healthy
+  link_age_s: number;
+  heartbeat_age_s: number;
+  pose_age_s: number;
+  armed: boolean; // as the vehicle reports it
+  offboard: boolean;
+  custom_mode: number;
+  failsafe: 'nominal' | 'hold' | 'land' | 'killed';
+  button_mask: number;
+  frames_rx: number;
+  rx_errors: number;
+  setpoints_tx: number;
+}
+
 export interface WorldFrameVehicle {
   name: string;
   armed: boolean;
@@ -60,6 +88,8 @@ export interface WorldFrameVehicle {
   buttons: boolean[];
   in_contact: boolean;
   p_a_W_m: Vec3;
+  backend?: BackendName;
+  link?: LinkFrame; // only for vehicles with a hardware link
 }
 
 export interface WorldFrameAvatar {
@@ -133,6 +163,8 @@ export interface VehicleFrame {
   name: string;
   t_s: number;
   armed: boolean;
+  backend?: BackendName; // hardware: measured/stack from the link, truth = measured state
+  link?: LinkFrame;
   measured: {
     t_s: number;
     p_W_m: Vec3;

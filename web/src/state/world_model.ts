@@ -2,7 +2,7 @@
 //   (hello / world_changed) => description, vehicles' ring geometry
 //   (world frames) => poses, buttons, status, trails (flown path, admittance reference)
 //   (vehicle frames) => latest frame, plot rows (SeriesBuffer), desired-trajectory trail
-//   (events, refusals) => bounded event and error logs
+//   (events, refusals) => bounded event and error logs (link failsafes and refusals too)
 // Pure state, no DOM: every buffer is fixed-size (memory does not grow over a long run).
 import type {
   VehicleDescription,
@@ -13,6 +13,7 @@ import type {
   WorldFrameVehicle,
 } from '../protocol/messages';
 import { isQuat, isVec3 } from './frames';
+import { describeLinkEvent, isLinkWarning } from './hardware';
 import { PLOT_COLUMNS, rowFromVehicleFrame } from './plot_rows';
 import { BoundedLog, PathBuffer, SeriesBuffer } from './ring_buffer';
 import { avatarVisual, vehicleVisual, type AvatarVisual, type VehicleVisual } from './visuals';
@@ -174,6 +175,8 @@ export class LiveModel {
           code: e.error?.code ?? e.type,
           message: e.error?.message ?? e.message ?? `${e.type}${e.vehicle ? ' (' + e.vehicle + ')' : ''}`,
         });
+      } else if (isLinkWarning(e)) {
+        this.errors.push({ t_s: typeof e.t_s === 'number' ? e.t_s : null, source: 'link', code: String(e.kind), message: describeLinkEvent(e) });
       }
     }
     if (dropped > 0)

@@ -8,6 +8,7 @@ import { vehicleChannel, type OkReply, type Request, type VehicleDescription, ty
 import { PlotPanel } from '../plots/plot_panel';
 import { SceneView } from '../scene/scene_view';
 import { PLOT_COLUMNS } from '../state/plot_rows';
+import { describeLinkEvent, vehicleBackends } from '../state/hardware';
 import type { ReplayRun } from '../state/replay';
 import { PathBuffer, SeriesBuffer } from '../state/ring_buffer';
 import type { AvatarVisual, VehicleVisual } from '../state/visuals';
@@ -220,7 +221,12 @@ export class App implements AppApi {
       if (m.channel === 'world') this.model.applyWorld(m.data as never);
       else if (m.channel.startsWith('vehicle/')) this.model.applyVehicle(m.data as never);
     });
-    c.on('events', (m) => this.model.applyEvents(m.events, m.dropped));
+    c.on('events', (m) => {
+      this.model.applyEvents(m.events, m.dropped);
+      // a hardware op refused on the world thread: next to the hardware buttons too
+      for (const e of m.events)
+        if (e.type === 'command_failed' && typeof e.op === 'string' && cmd.HARDWARE_OPS.includes(e.op) && e.error) this.controls.hardwareRefused(`${e.error.code}: ${e.error.message}`);
+    });
     c.on('server_error', (e) => this.model.addError(e.op ? `server (${e.op})` : 'server', e.error.code, e.error.message));
     c.on('control', () => this.controls.refresh());
   }
@@ -393,16 +399,18 @@ export class App implements AppApi {
     this.status.setFps(this.fpsWindow.length);
     const rp = this.replayPanel;
     this.status.setSim(this.model.status, this.mode_ === 'replay' && rp.run ? { t: rp.t, t1: rp.run.t1, playing: rp.playing, speed: rp.speed } : undefined);
-    const vehicles = this.mode_ === 'replay' ? (rp.run?.descriptions() ?? []) : (this.model.description?.vehicles ?? []);
-    this.status.setBackends(vehicles.map((v) => ({ name: v.name, backend: this.mode_ === 'replay' ? 'replay' : (v.backend ?? 'sim'), healthy: v.link?.healthy ?? null })));
+    if (this.mode_ === 'replay') this.status.setBackends(vehicleBackends({ vehicles: rp.run?.descriptions() ?? [] }, null, true));
+    else this.status.setBackends(vehicleBackends(this.model.description, this.model.world));
+    this.controls.refreshHardware();
     this.status.setErrors(this.model.errors.list(), this.model.errors.total);
     if (this.model.events.total !== this.lastEventsShown) {
       this.lastEventsShown = this.model.events.total;
       this.eventsEl.innerHTML = '';
       for (const e of [...this.model.events.list()].slice(-14).reverse()) {
-        const what = [e.vehicle, e.sensor !== undefined ? `s${e.sensor}` : '', e.active !== undefined ? (e.active ? 'on' : 'off') : '', e.message ?? '']
-          .filter(Boolean)
-          .join(' ');
+        const what =
+          e.type === 'link'
+            ? describeLinkEvent(e)
+            : [e.vehicle, e.sensor !== undefined ? `s${e.sensor}` : '', e.active !== undefined ? (e.active ? 'on' : 'off') : '', e.message ?? ''].filter(Boolean).join(' ');
         this.eventsEl.append(h('div', { class: 'event' }, `${typeof e.t_s === 'number' ? e.t_s.toFixed(2) : ''} ${e.type} ${what}`));
       }
     }

@@ -1,10 +1,13 @@
-// ControlPanel: the sidebar — token, vehicle selection and view options, pushes,
-// live tuning (σ, δ, μ, t_f, K_I, w, solver, feedforward), trajectory, wind, world.
+// ControlPanel: the sidebar — token, vehicle selection and view options, the hardware
+// link of the selected vehicle (switch sim/hardware, arm, disarm, land, kill; shown only
+// for a vehicle with a link), pushes, live tuning (σ, δ, μ, t_f, K_I, w, solver,
+// feedforward), trajectory, wind, world.
 // Every control that changes the world goes through AppApi.send and shows the server's
 // refusal next to itself. Without control (no token) the control sections are disabled:
 // the page is a read-only viewer.
 import scenarios from 'virtual:phui-scenarios';
 import * as cmd from '../protocol/commands';
+import { hardwareButtons, linkSummary, vehicleBackends, type HardwareButtons } from '../state/hardware';
 import { nearestSensor } from '../state/ring_geometry';
 import { patchFor, TUNABLES, valueIn, type Tunable } from '../state/tunables';
 import type { AppApi } from './app_api';
@@ -27,6 +30,10 @@ export class ControlPanel {
   private readonly pushInfo: HTMLElement;
   private readonly backendText: HTMLElement;
   private paramsFor: string | null = null;
+  private readonly hwSet: HTMLFieldSetElement;
+  private readonly hwStatus: HTMLElement;
+  private readonly hwWhy: HTMLElement;
+  private readonly hwButtons: Record<Exclude<keyof HardwareButtons, 'why'>, HTMLButtonElement>;
 
   constructor(root: HTMLElement, app: AppApi) {
     this.root = root;
@@ -115,6 +122,37 @@ export class ControlPanel {
       if (!vehicle()) f.error('select a vehicle first');
       return vehicle();
     };
+
+    // ---- hardware (the selected vehicle's link) ----
+    const fHw = fb('hardware');
+    this.hwStatus = h('div', { class: 'hint hw-status', 'data-status': 'hardware' });
+    this.hwWhy = h('div', { class: 'hint', 'data-status': 'hardware_why' });
+    const hwButton = (action: string, label: string, title: string, make: (v: string) => ReturnType<typeof cmd.backend>, ask?: (v: string) => string) =>
+      h('button', {
+        type: 'button',
+        'data-action': action,
+        title,
+        onclick: () => {
+          const v = needVehicle(fHw);
+          if (!v || (ask && !confirm(ask(v)))) return;
+          const req = make(v);
+          void app.send(String(req.op), req, fHw);
+        },
+      }, label);
+    this.hwButtons = {
+      toHardware: hwButton('backend_hardware', 'To hardware', 'fly the real vehicle (only with a healthy link); its simulated twin leaves the physics', (v) => cmd.backend(v, 'hardware')),
+      toSim: hwButton('backend_sim', 'To sim', 'back to the simulated plant (only when disarmed)', (v) => cmd.backend(v, 'sim')),
+      arm: hwButton('arm', 'Arm', 'offboard, then arm: the vehicle takes off to 1 m above where it is', (v) => cmd.hardware('arm', v), (v) => `Arm the real vehicle "${v}"? It takes off to 1 m.`),
+      disarm: hwButton('disarm', 'Disarm', 'disarm (refused by the autopilot in flight: land or kill)', (v) => cmd.hardware('disarm', v)),
+      land: hwButton('hw_land', 'Land', 'land where it is (latched until switched again)', (v) => cmd.hardware('land', v)),
+      kill: hwButton('kill', 'Kill', 'stop the motors now (force disarm, even in flight)', (v) => cmd.hardware('kill', v)),
+    };
+    const hb = this.hwButtons;
+    this.hwSet = gatedSet('Hardware', this.hwStatus, h('div', { class: 'row' }, hb.toHardware, hb.toSim), h('div', { class: 'row' }, hb.arm, hb.disarm, hb.land, hb.kill), this.hwWhy, fHw.el);
+    this.hwSet.hidden = true;
+    this.gated.push(this.hwSet);
+    root.append(this.hwSet);
+
     const fsPush = gatedSet(
       'Push',
       h('div', { class: 'hint' }, 'Click a point of a ring to push there; press and hold to push continuously.'),
@@ -271,6 +309,28 @@ export class ControlPanel {
     this.refresh();
   }
 
+  // The Hardware section follows the selected vehicle's link (called with the status bar,
+  // a few times a second): hidden without a link, buttons enabled as the server's rules allow.
+  refreshHardware(): void {
+    const app = this.app;
+    const sel = app.model.selected;
+    const st = app.mode() === 'replay' ? undefined : vehicleBackends(app.model.description, app.model.world).find((x) => x.name === sel);
+    this.hwSet.hidden = !st?.hasLink;
+    if (!st?.hasLink) return;
+    const b = hardwareButtons(st, app.canControl());
+    for (const [k, el] of Object.entries(this.hwButtons)) el.disabled = !b[k as Exclude<keyof HardwareButtons, 'why'>];
+    const d = app.model.vehicle(st.name)?.hardware;
+    this.hwStatus.textContent = `${st.name} on ${st.backend} · ${st.link ? linkSummary(st.link) : 'no link status yet'}${d ? ` · ${d.link}, pose ${d.pose_source}` : ''}`;
+    this.hwStatus.dataset.backend = st.backend;
+    this.hwStatus.dataset.healthy = String(st.healthy);
+    this.hwWhy.textContent = b.why;
+  }
+
+  // A hardware op refused when the world applied it (command_failed event).
+  hardwareRefused(message: string): void {
+    this.feedback.get('hardware')?.error(message);
+  }
+
   // Restores a token kept for this tab (or given in the URL) and presents it.
   async restoreToken(token: string | null): Promise<void> {
     if (!token) return;
@@ -322,6 +382,7 @@ export class ControlPanel {
     this.recordButton.textContent = st?.recording ? 'Stop recording' : 'Record';
     // get_params is an observation: a read-only viewer sees the values too
     if (!replay && app.client.status.state === 'open' && app.model.selected && this.paramsFor !== app.model.selected) void this.loadParams(false);
+    this.refreshHardware();
   }
 
   // Fills the tuning controls with the selected vehicle's parameters (get_params).

@@ -1,7 +1,9 @@
 // StatusBar: connection (with the reconnect countdown), server, sim time and real-time
-// factor, pause/speed/recording, fps, the backend of each vehicle, and the server's
-// errors (latest shown, the rest in a drop-down list).
+// factor, pause/speed/recording, fps, the backend of each vehicle (sim / hardware, with
+// the link's health for a vehicle that has one), and the server's errors (latest shown,
+// the rest in a drop-down list).
 import type { ConnectionStatus } from '../protocol/client';
+import type { BackendStatus } from '../state/hardware';
 import type { ErrorEntry, SimStatus } from '../state/world_model';
 import { fmt, h } from './dom';
 
@@ -16,6 +18,7 @@ export class StatusBar {
   private readonly errorList: HTMLElement;
   private readonly errorLatest: HTMLElement;
   private lastErrorTotal = -1;
+  private backendsKey = '';
 
   constructor(root: HTMLElement) {
     this.root = root;
@@ -65,8 +68,16 @@ export class StatusBar {
     this.time.dataset.paused = String(st.paused);
   }
 
-  setBackends(list: { name: string; backend: string; healthy: boolean | null }[]): void {
-    this.backends.textContent = list.map((v) => `${v.name}: ${v.backend}${v.healthy === false ? ' ✗' : ''}`).join(' · ');
+  setBackends(list: BackendStatus[]): void {
+    const key = list.map((v) => `${v.text}|${v.healthy}`).join('\n');
+    if (key === this.backendsKey) return;
+    this.backendsKey = key;
+    this.backends.replaceChildren(
+      ...list.map((v) =>
+        h('span', { class: 'backend', 'data-vehicle': v.name, 'data-backend': v.backend, 'data-healthy': v.healthy === null ? undefined : String(v.healthy), title: v.link?.reason || v.text }, v.text),
+      ),
+    );
+    this.backends.title = list.map((v) => v.text).join('\n');
   }
 
   setFps(fps: number): void {

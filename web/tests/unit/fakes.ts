@@ -133,6 +133,7 @@ export const DESCRIPTION = {
           bits: 1,
         })),
       },
+      backend: 'sim',
     },
   ],
   avatars: [{ name: 'hand' }],

@@ -1,6 +1,6 @@
 // Schema-valid telemetry payloads for the state tests (checked against
 // server/schema/vehicle_frame.json and world_frame.json in state.test.ts).
-import type { QuatWxyz, Vec3, VehicleFrame, WorldFrame } from '../../src/protocol/messages';
+import type { BackendName, LinkFrame, QuatWxyz, Vec3, VehicleFrame, WorldFrame } from '../../src/protocol/messages';
 
 const z3 = (): Vec3 => [0, 0, 0];
 
@@ -31,6 +31,7 @@ export function vehicleFrame(o: {
     name: o.name ?? 'alpha',
     t_s: o.t_s,
     armed: true,
+    backend: 'sim',
     measured: {
       t_s: o.t_s,
       p_W_m: p,
@@ -98,7 +99,33 @@ export function vehicleFrame(o: {
   };
 }
 
-export function worldFrame(o: { t_s: number; epoch?: number; vehicles: { name: string; p: Vec3; p_a?: Vec3; buttons?: boolean[] }[] }): WorldFrame {
+// A link block as the server sends it (server/schema/world_frame.json#/definitions/link).
+export function linkFrame(o: Partial<LinkFrame> = {}): LinkFrame {
+  return {
+    t_s: 10,
+    connected: true,
+    healthy: true,
+    reason: '',
+    link_age_s: 0.004,
+    heartbeat_age_s: 0.4,
+    pose_age_s: 0.008,
+    armed: false,
+    offboard: false,
+    custom_mode: 3 << 16,
+    failsafe: 'nominal',
+    button_mask: 0,
+    frames_rx: 5000,
+    rx_errors: 0,
+    setpoints_tx: 1000,
+    ...o,
+  };
+}
+
+export function worldFrame(o: {
+  t_s: number;
+  epoch?: number;
+  vehicles: { name: string; p: Vec3; p_a?: Vec3; buttons?: boolean[]; backend?: BackendName; link?: LinkFrame }[];
+}): WorldFrame {
   return {
     t_s: o.t_s,
     seq: Math.round(o.t_s * 1000),
@@ -118,6 +145,8 @@ export function worldFrame(o: { t_s: number; epoch?: number; vehicles: { name: s
       buttons: v.buttons ?? Array(8).fill(false),
       in_contact: false,
       p_a_W_m: v.p_a ?? v.p,
+      backend: v.backend ?? 'sim',
+      ...(v.link ? { link: v.link } : {}),
     })),
     avatars: [{ name: 'hand', hand_p_W_m: [1, 0, 1], body_p_W_m: [1.5, 0, 0], action: 'none', target: '', in_contact: false, phase: 'idle' }],
   };
