@@ -321,8 +321,8 @@ TEST_F(ServerHardwareTest, SwitchIsRefusedWithoutTokenAndWhileTheLinkIsUnhealthy
   EXPECT_FALSE(f["link"]["healthy"].get<bool>());
   EXPECT_FALSE(f["link"]["reason"].get<std::string>().empty());
   EXPECT_GE(f["link"]["link_age_s"].get<double>(), 0.5);  // the 0.5 s link timeout has passed
-  // the world thread refuses as well when the snapshot could not tell (already queued):
-  // nothing changed, uav1 still flies in the simulation
+  // nothing was queued: uav1 still flies in the simulation, no switch was announced
+  // (refusals decided on the world thread are covered by the killed arm in the next test)
   run_for(0.1);
   EXPECT_EQ(runner->describe()->find_vehicle("uav1")->backend, "sim");
   EXPECT_TRUE(link_events(observer, "backend_switched").empty());
