@@ -233,12 +233,12 @@ OpResult HardwareLink::request(HardwareOp op, double t_s) {
       const LinkHealth h = health(t_s);
       if (!h.healthy()) return refuse("link_unhealthy", "link not healthy: " + h.reason);
       if (status.armed) return OpResult::accepted("already armed");
-      if (status.offboard) {
-        backend_->arm(t_s);
-      } else {
-        arm_after_offboard_ = true;
-        backend_->set_offboard(t_s);
-      }
+      // Always (re)request offboard and arm on its ACK: the offboard flag of the last
+      // HEARTBEAT (1 Hz) may be stale — after a disarm or kill the autopilot has left
+      // offboard up to a second before the link hears of it, and arming then would leave
+      // the vehicle armed in standby. Requesting a mode the vehicle is in is acknowledged.
+      arm_after_offboard_ = true;
+      backend_->set_offboard(t_s);
       collect_backend_events(t_s);
       return OpResult::accepted("offboard + arm requested");
     }

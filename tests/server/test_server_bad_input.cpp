@@ -148,7 +148,9 @@ TEST_F(ServerTest, EveryMalformedRequestGetsItsErrorWhileAnotherClientKeepsRecei
 
   // the good client received telemetry throughout: no gap in sim time of more than
   // 0.25 s between consecutive frames (a stalled server would leave holes; the margin is
-  // for scheduling on a loaded machine: the fake world runs 2x real time)
+  // for scheduling on a loaded machine: the fake world runs 2x real time). The malformed
+  // requests may all be answered within a few frames' time: wait for at least five.
+  good->wait_count([](const Frame& f) { return is_telemetry(f, "vehicle/alpha"); }, 5);
   const auto frames = good->frames();
   std::vector<double> t;
   for (const auto& f : frames)

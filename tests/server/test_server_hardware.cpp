@@ -484,8 +484,8 @@ TEST_F(ServerHardwareTest, SwitchArmHoverLandKillThenADeadRadioTriggersTheLinkFa
   }
 
   // the vehicle left offboard when it was disarmed; its next HEARTBEAT (1 Hz) says so.
-  // (Arming before that would see the stale offboard flag and skip the mode switch:
-  // HardwareLink::request(Arm) trusts the last HEARTBEAT's mode.)
+  // (Arming before that would still work: HardwareLink::request(Arm) always requests
+  // offboard first instead of trusting the last HEARTBEAT's mode.)
   run_for(1.1);
   EXPECT_FALSE(frame_at(t())["link"]["offboard"].get<bool>());
 
