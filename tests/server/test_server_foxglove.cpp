@@ -167,7 +167,7 @@ TEST_F(FoxgloveTest, ClientPublishOnPushIsAPush) {
   c->send_binary(client_message(7, R"({"vehicle":"beta","sensor":5,"force_N":1.5,"duration_s":0.5})"));
   for (int i = 0; i < 100 && sim->commands().empty(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   ASSERT_EQ(sim->commands().size(), 1u);
-  const auto& a = std::get<AvatarActCommand>(sim->commands()[0].command);
+  const AvatarActCommand a = std::get<AvatarActCommand>(sim->commands()[0].command);  // a copy: commands() returns by value
   EXPECT_EQ(a.vehicle, "beta");
   EXPECT_EQ(a.sensor, 5);
   EXPECT_EQ(a.force_N, 1.5);
