@@ -186,6 +186,12 @@ Result<Scenario> make_stress_scenario(const StressConfig& c, const Scenario* bas
     v.def.nominal.control_rate_Hz = c.control_rate_Hz;
     v.def.nominal.admittance.sigma_Npm = Vec3::Constant(c.sigma_Npm);
     v.def.nominal.admittance.max_offset_m = 0.4 * g.s;
+    // the geofence (default: a 10 m box at the origin) must hold the whole grid, or every
+    // vehicle outside it has its reference clamped to the box and flies there into a pile-up
+    v.def.nominal.admittance.geofence.min_W_m.x() = -g.s;
+    v.def.nominal.admittance.geofence.min_W_m.y() = -g.s;
+    v.def.nominal.admittance.geofence.max_W_m.x() = extent + g.s;
+    v.def.nominal.admittance.geofence.max_W_m.y() = extent + g.s;
     if (v.def.plant) v.def.plant->control_rate_Hz = c.control_rate_Hz;
     v.def.disturbances.clear();
     const Vec3 ctr = g.centre(i);

@@ -99,6 +99,10 @@ Scenario grid_scenario(int n_vehicles) {
     v.def.p_W_m = Vec3(2.0 * (i % 5), 2.0 * (i / 5), 1.0);
     v.def.trajectory.kind = TrajectoryKind::Hover;
     v.def.trajectory.position_W_m = v.def.p_W_m;
+    // the default geofence is a 10 m box at the origin; the grid is up to 40 m long (outside
+    // the box every reference would be clamped to it and the vehicles would pile up there)
+    v.def.nominal.admittance.geofence.min_W_m = Vec3(-10.0, -10.0, 0.0);
+    v.def.nominal.admittance.geofence.max_W_m = Vec3(20.0, 50.0, 4.0);
     s.vehicles.push_back(std::move(v));
   }
   return s;

@@ -68,6 +68,24 @@ TEST(StressScenario, GridRolesAndCrossingPairs) {
   EXPECT_EQ(sc.vehicles[9].def.trajectory.kind, TrajectoryKind::Circle);  // role 1
 }
 
+// Every reference a vehicle may fly lies inside its geofence: a fence smaller than the grid
+// clamps the reference of every vehicle outside it to the fence, and they all fly there.
+TEST(StressScenario, GeofenceHoldsTheWholeGrid) {
+  const Scenario sc = make_stress_scenario(config(1000, 0)).value();  // 32 x 32 cells of 2 m
+  auto inside = [](const Box3& b, const Vec3& p) {
+    return (p.array() >= b.min_W_m.array()).all() && (p.array() <= b.max_W_m.array()).all();
+  };
+  for (const ScenarioVehicle& v : sc.vehicles) {
+    const Box3& fence = v.def.nominal.admittance.geofence;
+    const double r = v.def.trajectory.kind == TrajectoryKind::Circle ? 0.5 * v.def.trajectory.diameter_m : 0.0;
+    EXPECT_TRUE(inside(fence, v.def.p_W_m)) << v.def.name;
+    EXPECT_TRUE(inside(fence, v.def.trajectory.position_W_m + Vec3(r, r, 0)) &&
+                inside(fence, v.def.trajectory.position_W_m - Vec3(r, r, 0)))
+        << v.def.name;
+    for (const Vec3& w : v.def.trajectory.waypoints_W_m) EXPECT_TRUE(inside(fence, w)) << v.def.name;
+  }
+}
+
 TEST(StressScenario, LoneCrossingVehicleHovers) {
   // 3 vehicles, 2 columns: vehicle 2 (role "cross A") has no partner in its row
   const Scenario sc = make_stress_scenario(config(3, 0)).value();
