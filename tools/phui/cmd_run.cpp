@@ -5,7 +5,6 @@
 //
 //   phui run configs/scenarios/paper-hil-sec7.json --out runs/hil
 //   phui run configs/scenarios/multi-uav.json --seed 7 --realtime
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -16,6 +15,7 @@
 #include "engine/scenario.hpp"
 #include "engine/scenario_runner.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/progress_line.hpp"
 
 namespace phui::cli {
 namespace {
@@ -27,43 +27,6 @@ std::string fmt(double x, const char* format = "%.3g") {
   std::snprintf(buf, sizeof buf, format, x);
   return buf;
 }
-
-std::string fmt_duration(double s) {
-  if (!std::isfinite(s)) return "?";
-  char buf[32];
-  if (s < 60.0) std::snprintf(buf, sizeof buf, "%.1f s", s);
-  else std::snprintf(buf, sizeof buf, "%d min %02d s", static_cast<int>(s / 60.0), static_cast<int>(std::fmod(s, 60.0)));
-  return buf;
-}
-
-// Progress: one updating line on a terminal, a line every 10 % otherwise.
-class Progress {
- public:
-  explicit Progress(bool enabled) : enabled_(enabled), tty_(isatty(STDERR_FILENO) == 1) {}
-
-  void update(const RunProgress& p) {
-    if (!enabled_) return;
-    const double fraction = p.duration_s > 0 ? p.t_s / p.duration_s : 1.0;
-    const double rtf = p.wall_s > 0 ? p.t_s / p.wall_s : 0.0;
-    const double eta = rtf > 0 ? (p.duration_s - p.t_s) / rtf : NAN;
-    char line[160];
-    std::snprintf(line, sizeof line, "t = %7.2f / %.2f s (%3.0f %%)  %7.1fx real time  ETA %s", p.t_s, p.duration_s,
-                  100.0 * fraction, rtf, fmt_duration(eta).c_str());
-    if (tty_) {
-      std::fprintf(stderr, "\r%-78s", line);
-      if (fraction >= 1.0) std::fputc('\n', stderr);
-      std::fflush(stderr);
-    } else if (fraction >= next_decile_ - 1e-9) {
-      std::fprintf(stderr, "%s\n", line);
-      while (next_decile_ <= fraction + 1e-9) next_decile_ += 0.1;
-    }
-  }
-
- private:
-  bool enabled_;
-  bool tty_;
-  double next_decile_ = 0.1;
-};
 
 double metric(const ScenarioRunner& r, const std::string& vehicle, const std::string& name) {
   const std::optional<double> v = r.metrics().value(vehicle, name);
@@ -121,8 +84,8 @@ int run(int argc, char** argv) {
   if (*seed_opt) options.seed = seed;
   options.realtime = realtime;
   options.out_dir = out_dir;
-  Progress progress(!quiet);
-  options.progress = [&](const RunProgress& p) { progress.update(p); };
+  ProgressLine progress(!quiet, "%7.1f");
+  options.progress = [&](const RunProgress& p) { progress.update(p.t_s, p.duration_s, p.wall_s); };
   options.progress_interval_s = std::max(0.05, scenario.value().duration_s / 200.0);
 
   Result<std::unique_ptr<ScenarioRunner>> runner = ScenarioRunner::create(scenario.value(), options);

@@ -11,7 +11,6 @@
 // The world is engine/stress_world.hpp's (grid of hovering, circling and crossing vehicles,
 // avatars pushing at random). Heap allocations are counted by the phui binary's operator
 // new (alloc_counter.cpp; a relaxed atomic increment) and Bullet's btAlignedAlloc hook.
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -28,6 +27,7 @@
 #include "engine/stress_world.hpp"
 #include "tools/phui/alloc_counter.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/progress_line.hpp"
 
 namespace {
 // Bullet's allocator, counted with the same counter as operator new (alloc_counter.cpp)
@@ -40,31 +40,6 @@ void bt_free(void* p) { std::free(p); }
 
 namespace phui::cli {
 namespace {
-
-std::string fmt_duration(double s) {
-  if (!std::isfinite(s)) return "?";
-  char buf[32];
-  if (s < 60.0) std::snprintf(buf, sizeof buf, "%.1f s", s);
-  else std::snprintf(buf, sizeof buf, "%d min %02d s", static_cast<int>(s / 60.0), static_cast<int>(std::fmod(s, 60.0)));
-  return buf;
-}
-
-void print_progress(const StressProgress& p, bool tty, double& next_decile) {
-  const double fraction = p.duration_s > 0 ? p.t_s / p.duration_s : 1.0;
-  const double rtf = p.wall_s > 0 ? p.t_s / p.wall_s : 0.0;
-  const double eta = rtf > 0 ? (p.duration_s - p.t_s) / rtf : NAN;
-  char line[160];
-  std::snprintf(line, sizeof line, "t = %7.2f / %.2f s (%3.0f %%)  %6.2fx real time  ETA %s", p.t_s, p.duration_s,
-                100.0 * fraction, rtf, fmt_duration(eta).c_str());
-  if (tty) {
-    std::fprintf(stderr, "\r%-78s", line);
-    if (fraction >= 1.0) std::fputc('\n', stderr);
-    std::fflush(stderr);
-  } else if (fraction >= next_decile - 1e-9) {
-    std::fprintf(stderr, "%s\n", line);
-    while (next_decile <= fraction + 1e-9) next_decile += 0.1;
-  }
-}
 
 void print_summary(const StressSummary& s) {
   std::printf("stress: %d vehicles, %d avatars, %d thread%s, seed %llu, physics %.0f Hz, stack %.0f Hz\n", s.vehicles,
@@ -213,10 +188,9 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", runner.error().c_str());
     return 2;
   }
-  const bool tty = isatty(STDERR_FILENO) == 1;
-  double next_decile = 0.1;
+  ProgressLine progress(!quiet, "%6.2f");
   const StressSummary& s = runner.value()->run([&](const StressProgress& p) {
-    if (!quiet) print_progress(p, tty, next_decile);
+    progress.update(p.t_s, p.duration_s, p.wall_s);
   });
   print_summary(s);
   if (!out_path.empty()) {
