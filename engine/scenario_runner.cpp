@@ -1,5 +1,7 @@
 #include "engine/scenario_runner.hpp"
 
+#include "engine/scenario_world.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -56,15 +58,8 @@ std::string ScenarioRunner::setup() {
 
   for (size_t i = 0; i < scenario_.vehicles.size(); ++i) {
     const ScenarioVehicle& v = scenario_.vehicles[i];
-    const std::string where = "vehicles[" + std::to_string(i) + "]";
-    Result<VehicleId> id = world_->add_vehicle(v.def);
-    if (!id) return where + ": " + id.error();
-    if (!v.hil_buttons.empty()) {
-      for (const HilButtonWindow& w : v.hil_buttons) {
-        std::string e = world_->add_button_override(id.value(), w.mask, w.from_s, w.to_s, w.level);
-        if (!e.empty()) return where + ".hil_buttons: " + e;
-      }
-    }
+    Result<VehicleId> id = add_scenario_vehicle(*world_, v, i);
+    if (!id) return id.error();
     vehicle_ids_.push_back(id.value());
     metrics_.add_vehicle(*world_, id.value());
     HashTrack h;
@@ -73,22 +68,7 @@ std::string ScenarioRunner::setup() {
       if (!s.wall_clock) h.signals.push_back(std::move(s));
     hash_tracks_.push_back(std::move(h));
   }
-  for (size_t i = 0; i < scenario_.avatars.size(); ++i) {
-    const ScenarioAvatar& a = scenario_.avatars[i];
-    const std::string where = "avatars[" + std::to_string(i) + "]";
-    Result<AvatarId> id = world_->add_avatar(a.def);
-    if (!id) return where + ": " + id.error();
-    for (size_t k = 0; k < a.script.size(); ++k) {
-      AvatarAction action = a.script[k].action;
-      if (!a.script[k].vehicle.empty()) {
-        const std::optional<VehicleId> vid = world_->vehicle_by_name(a.script[k].vehicle);
-        if (!vid) return where + ".script[" + std::to_string(k) + "].vehicle: unknown vehicle \"" + a.script[k].vehicle + "\"";
-        action.vehicle = *vid;
-      }
-      if (std::string e = world_->act(id.value(), action); !e.empty())
-        return where + ".script[" + std::to_string(k) + "]: " + e;
-    }
-  }
+  if (std::string e = add_scenario_avatars(*world_, scenario_.avatars); !e.empty()) return e;
   for (size_t i = 0; i < scenario_.expect.size(); ++i) {
     const Expectation& e = scenario_.expect[i];
     if (!e.windowed) continue;

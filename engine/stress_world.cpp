@@ -1,5 +1,7 @@
 #include "engine/stress_world.hpp"
 
+#include "engine/scenario_world.hpp"
+
 #include <malloc.h>
 #include <unistd.h>
 
@@ -354,12 +356,8 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
   signal_tables_.assign(static_cast<size_t>(kMaxSensors) + 1, {});
   for (size_t i = 0; i < sc.vehicles.size(); ++i) {
     const ScenarioVehicle& v = sc.vehicles[i];
-    Result<VehicleId> id = world_->add_vehicle(v.def);
-    if (!id) return "vehicles[" + std::to_string(i) + "]: " + id.error();
-    for (const HilButtonWindow& hw : v.hil_buttons) {
-      std::string e = world_->add_button_override(id.value(), hw.mask, hw.from_s, hw.to_s, hw.level);
-      if (!e.empty()) return "vehicles[" + std::to_string(i) + "].hil_buttons: " + e;
-    }
+    Result<VehicleId> id = add_scenario_vehicle(*world_, v, i);
+    if (!id) return id.error();
     ids_.push_back(id.value());
     Track tr;
     tr.id = id.value();
@@ -374,21 +372,7 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
     tr.failure.vehicle = v.def.name;
     tracks_.push_back(std::move(tr));
   }
-  for (size_t i = 0; i < sc.avatars.size(); ++i) {
-    const ScenarioAvatar& a = sc.avatars[i];
-    const std::string where = "avatars[" + std::to_string(i) + "]";
-    Result<AvatarId> id = world_->add_avatar(a.def);
-    if (!id) return where + ": " + id.error();
-    for (size_t k = 0; k < a.script.size(); ++k) {
-      AvatarAction action = a.script[k].action;
-      if (!a.script[k].vehicle.empty()) {
-        const std::optional<VehicleId> vid = world_->vehicle_by_name(a.script[k].vehicle);
-        if (!vid) return where + ".script[" + std::to_string(k) + "].vehicle: unknown vehicle \"" + a.script[k].vehicle + "\"";
-        action.vehicle = *vid;
-      }
-      if (std::string e = world_->act(id.value(), action); !e.empty()) return where + ".script[" + std::to_string(k) + "]: " + e;
-    }
-  }
+  if (std::string e = add_scenario_avatars(*world_, sc.avatars); !e.empty()) return e;
 
   StressSummary& s = summary_;
   s.vehicles = static_cast<int>(sc.vehicles.size());

@@ -1,5 +1,7 @@
 #include "server/world_runner.hpp"
 
+#include "engine/scenario_world.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -147,29 +149,10 @@ std::string WorldRunner::build_world(const Scenario& scenario) {
   if (std::string e = validate_world_def(wd); !e.empty()) return e;
   auto w = std::make_unique<World>(wd);
   for (std::size_t i = 0; i < scenario.vehicles.size(); ++i) {
-    const ScenarioVehicle& v = scenario.vehicles[i];
-    const std::string where = "vehicles[" + std::to_string(i) + "]";
-    Result<VehicleId> id = w->add_vehicle(v.def);
-    if (!id) return where + ": " + id.error();
-    for (const HilButtonWindow& h : v.hil_buttons)
-      if (std::string e = w->add_button_override(id.value(), h.mask, h.from_s, h.to_s, h.level); !e.empty())
-        return where + ".hil_buttons: " + e;
+    Result<VehicleId> id = add_scenario_vehicle(*w, scenario.vehicles[i], i);
+    if (!id) return id.error();
   }
-  for (std::size_t i = 0; i < scenario.avatars.size(); ++i) {
-    const ScenarioAvatar& a = scenario.avatars[i];
-    const std::string where = "avatars[" + std::to_string(i) + "]";
-    Result<AvatarId> id = w->add_avatar(a.def);
-    if (!id) return where + ": " + id.error();
-    for (std::size_t k = 0; k < a.script.size(); ++k) {
-      AvatarAction action = a.script[k].action;
-      if (!a.script[k].vehicle.empty()) {
-        const auto vid = w->vehicle_by_name(a.script[k].vehicle);
-        if (!vid) return where + ".script[" + std::to_string(k) + "].vehicle: unknown vehicle \"" + a.script[k].vehicle + "\"";
-        action.vehicle = *vid;
-      }
-      if (std::string e = w->act(id.value(), action); !e.empty()) return where + ".script[" + std::to_string(k) + "]: " + e;
-    }
-  }
+  if (std::string e = add_scenario_avatars(*w, scenario.avatars); !e.empty()) return e;
   // only now replace the running world (a failed load keeps the old one)
   if (world_) sim_link_base_s_ += world_->time_s();  // the link clock never runs backwards
   world_ = std::move(w);
