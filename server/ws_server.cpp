@@ -91,7 +91,7 @@ struct WsServer::Impl {
   std::atomic<uint16_t> bound_port{0};
   std::atomic<std::size_t> open_count{0};
   std::size_t pending_open = 0;  // validated, not yet open (network thread)
-  std::atomic<uint64_t> rejected_origin{0}, rejected_full{0}, http_requests{0};
+  std::atomic<uint64_t> rejected_origin{0}, rejected_full{0}, http_requests{0}, nodelay_sockets{0};
 
   void setup();
   void schedule_housekeeping();
@@ -111,9 +111,19 @@ void WsServer::Impl::setup() {
   ep.set_reuse_addr(true);
   ep.set_max_message_size(opt.max_message_bytes);
   ep.set_max_http_body_size(opt.max_message_bytes);
-  ep.set_socket_init_handler([](connection_hdl, asio::ip::tcp::socket& s) {
+  // TCP_NODELAY once the socket exists: websocketpp's socket_init handler runs before the
+  // accept, on a socket that is not open yet, where setting an option silently fails (and
+  // Nagle + delayed ACK then hold small frames for up to 40 ms)
+  ep.set_tcp_post_init_handler([this](connection_hdl h) {
+    websocketpp::lib::error_code wec;
+    ConnectionPtr con = ep.get_con_from_hdl(h, wec);
+    if (wec) return;
     asio::error_code ec;
+    auto& s = con->get_raw_socket();
     s.set_option(asio::ip::tcp::no_delay(true), ec);
+    asio::ip::tcp::no_delay in_effect;
+    if (!ec) s.get_option(in_effect, ec);
+    if (!ec && in_effect.value()) ++nodelay_sockets;
   });
   ep.set_validate_handler([this](connection_hdl h) { return on_validate(h); });
   ep.set_open_handler([this](connection_hdl h) { on_open(h); });
@@ -282,6 +292,7 @@ ServerStats WsServer::stats() const {
   s.rejected_origin = m.rejected_origin;
   s.rejected_full = m.rejected_full;
   s.http_requests = m.http_requests;
+  s.nodelay_sockets = m.nodelay_sockets;
   if (m.running) {
     auto p = std::make_shared<std::promise<HubStats>>();
     auto f = p->get_future();

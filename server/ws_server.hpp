@@ -35,6 +35,7 @@ struct ServerOptions {
 struct ServerStats {
   HubStats hub;
   uint64_t rejected_origin = 0, rejected_full = 0, http_requests = 0;
+  uint64_t nodelay_sockets = 0;  // accepted sockets with TCP_NODELAY in effect (read back)
 };
 
 class WsServer {

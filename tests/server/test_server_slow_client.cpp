@@ -67,6 +67,18 @@ TEST_F(ServerTest, AStalledClientIsBoundedAndDoesNotDisturbOthers) {
   EXPECT_TRUE(fresh);
 }
 
+// Small frames leave at once: every accepted socket has TCP_NODELAY in effect, read back
+// from the socket (with Nagle on, a frame behind an unacknowledged one waits for the
+// peer's delayed ACK, up to 40 ms on Linux)
+TEST_F(ServerTest, EveryAcceptedSocketHasNagleOff) {
+  start(test_options());
+  auto a = client();
+  auto b = client();
+  ASSERT_TRUE(a->request({{"op", "hello"}})["ok"].get<bool>());
+  ASSERT_TRUE(b->request({{"op", "hello"}})["ok"].get<bool>());
+  EXPECT_EQ(server->stats().nodelay_sockets, 2u);
+}
+
 TEST_F(ServerTest, AClientThatDoesNotReadItsRepliesIsDisconnected) {
   start(slow_options());
   auto good = client();
