@@ -130,7 +130,7 @@ bool ClientHub::telemetry_room(const Session& s) const {
 
 void ClientHub::send_telemetry(Session& s, const std::string& frame, bool binary) {
   if (binary) s.link->send_binary(frame);
-  else s.link->send_text(frame);
+  else s.link->send_shared_text(frame);
   stats_.bytes_sent += frame.size();
   note_buffered(s);
 }

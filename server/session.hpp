@@ -29,6 +29,9 @@ class ClientLink {
   // bytes accepted by send_*() and not yet handed to the socket
   virtual std::size_t buffered_bytes() const = 0;
   virtual void send_text(const std::string& text) = 0;
+  // Telemetry text that other clients may be sent in the same ClientHub::pump: the
+  // transport may frame it once and share the frame (`text` outlives the pump).
+  virtual void send_shared_text(const std::string& text) { send_text(text); }
   virtual void send_binary(const std::string& bytes) = 0;
   virtual void close(uint16_t code, const std::string& reason) = 0;
 };

@@ -8,12 +8,14 @@
 #include <future>
 #include <map>
 #include <thread>
+#include <unordered_map>
 
 #include <websocketpp/config/asio_no_tls.hpp>
 #include <websocketpp/server.hpp>
 
 #include "server/origin_policy.hpp"
 #include "server/static_files.hpp"
+#include "server/text_frame.hpp"
 
 namespace phui::server {
 
@@ -43,12 +45,39 @@ std::string query_value(const std::string& query, const std::string& key) {
   return "";
 }
 
+// Telemetry frames of one pump, each framed once and shared by every client it goes to
+// (websocketpp would otherwise copy, UTF-8-check and frame it again per client). Keyed by
+// the text's address: valid only while the pump's snapshot is alive, so cleared after
+// every pump.
+class SharedTextFrames {
+ public:
+  Endpoint::message_ptr get(const std::string& text) {
+    auto it = frames_.find(text.data());
+    if (it != frames_.end() && it->second->get_payload().size() == text.size()) return it->second;
+    if (!is_valid_utf8(text)) return nullptr;  // websocketpp's own send refuses it
+    auto m = std::make_shared<websocketpp::config::asio::message_type>(nullptr, websocketpp::frame::opcode::text);
+    m->set_header(text_frame_header(text.size()));
+    m->set_payload(text);
+    m->set_prepared(true);
+    frames_[text.data()] = m;
+    return m;
+  }
+  void clear() { frames_.clear(); }
+
+ private:
+  std::unordered_map<const char*, Endpoint::message_ptr> frames_;
+};
+
 class WsLink final : public ClientLink {
  public:
-  explicit WsLink(ConnectionPtr con) : con_(std::move(con)) {}
+  WsLink(ConnectionPtr con, SharedTextFrames& shared) : con_(std::move(con)), shared_(shared) {}
   std::size_t buffered_bytes() const override { return con_->get_buffered_amount(); }
   void send_text(const std::string& text) override {
     con_->send(text, websocketpp::frame::opcode::text);
+  }
+  void send_shared_text(const std::string& text) override {
+    if (auto m = shared_.get(text)) con_->send(m);
+    else send_text(text);
   }
   void send_binary(const std::string& bytes) override {
     con_->send(bytes, websocketpp::frame::opcode::binary);
@@ -60,6 +89,7 @@ class WsLink final : public ClientLink {
 
  private:
   ConnectionPtr con_;
+  SharedTextFrames& shared_;
 };
 
 }  // namespace
@@ -78,6 +108,7 @@ struct WsServer::Impl {
         origins(opt.bind, opt.allow_origins) {}
 
   SimulationService& service;
+  SharedTextFrames shared_frames;  // network thread; outlives the hub's links
   ServerOptions opt;
   Endpoint ep;     // declared before hub: sessions (holding connections) go first
   ClientHub hub;
@@ -95,6 +126,10 @@ struct WsServer::Impl {
 
   void setup();
   void schedule_housekeeping();
+  void pump() {  // ClientHub::pump, then forget its shared frames
+    hub.pump(steady_now_s());
+    shared_frames.clear();
+  }
   void run_loop();
   void on_http(connection_hdl hdl);
   bool on_validate(connection_hdl hdl);
@@ -169,7 +204,7 @@ void WsServer::Impl::on_open(connection_hdl hdl) {
   const std::string sub = con->get_subprotocol();
   const Protocol protocol = sub.rfind("foxglove.", 0) == 0 ? Protocol::Foxglove : Protocol::Native;
   const std::string token = query_value(con->get_uri()->get_query(), "token");
-  ids[hdl] = hub.open(std::make_unique<WsLink>(con), protocol, token, steady_now_s());
+  ids[hdl] = hub.open(std::make_unique<WsLink>(con, shared_frames), protocol, token, steady_now_s());
   open_count = ids.size();
 }
 
@@ -210,7 +245,7 @@ void WsServer::Impl::schedule_housekeeping() {
   housekeeping->expires_after(std::chrono::microseconds(static_cast<long>(opt.housekeeping_interval_s * 1e6)));
   housekeeping->async_wait([this](const asio::error_code& ec) {
     if (ec || !running) return;
-    hub.pump(steady_now_s());
+    pump();
     schedule_housekeeping();
   });
 }
@@ -258,7 +293,7 @@ std::string WsServer::start() {
     if (!m.pump_pending.exchange(true))
       asio::post(m.ep.get_io_service(), [&m] {
         m.pump_pending = false;
-        m.hub.pump(steady_now_s());
+        m.pump();
       });
   });
   m.thread = std::thread([&m] { m.run_loop(); });
