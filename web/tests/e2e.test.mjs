@@ -311,7 +311,13 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
 
   test('ten vehicles: frame rate (reported, not asserted)', async (t) => {
     const ten = await startServer({ scenario: join(here, 'fixtures', 'ten-vehicles.json') });
-    const p2 = await browser.context.newPage();
+    // a browser of its own: the other test page would otherwise render in the same
+    // (software) compositor and halve the count
+    const own = await launch({ width: 1440, height: 900 });
+    const p2 = await own.context.newPage();
+    // and the other page frozen meanwhile (no frames, no timers) for the same reason
+    const cdp = await page.context().newCDPSession(page);
+    await cdp.send('Page.setWebLifecycleState', { state: 'frozen' });
     try {
       p2.on('pageerror', (e) => pageErrors.push(e.message));
       await p2.goto(ten.url);
@@ -323,13 +329,15 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
       const tm = await hook(p2, () => window.__phui.frames());
       const msg =
         `fps with 10 vehicles: ${f.toFixed(1)} (requestAnimationFrame count over 5 s, ${size[0]}x${size[1]} px, ${CHROMIUM} headless, ` +
-        `software WebGL; ${tm.draw_calls} draw calls/frame, main thread per frame: render ${tm.render_ms.toFixed(1)} ms, ` +
+        `software WebGL; ${tm.draw_calls} draw calls/frame, pixel ratio ${tm.pixel_ratio.toFixed(2)}, main thread per frame: render ${tm.render_ms.toFixed(1)} ms, ` +
         `scene update ${tm.update_ms.toFixed(1)} ms, plots ${tm.plots_ms.toFixed(1)} ms per redraw at 10 Hz; load average ${load} on ${cpus().length} cores)`;
       t.diagnostic(msg);
       console.log(msg);
       await shot(p2, '06-ten-vehicles.png');
     } finally {
-      await p2.close();
+      await cdp.send('Page.setWebLifecycleState', { state: 'active' });
+      await cdp.detach();
+      await own.close();
       await ten.stop();
     }
   });

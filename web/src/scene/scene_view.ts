@@ -10,6 +10,7 @@ import type { Trails } from '../state/world_model';
 import type { AvatarVisual, VehicleVisual } from '../state/visuals';
 import { AvatarObject } from './avatar_object';
 import { Materials } from './materials';
+import { ResolutionGovernor } from './resolution_governor';
 import { VehicleObject } from './vehicle_object';
 
 export interface PickResult {
@@ -51,6 +52,10 @@ export class SceneView {
   private readonly trailCapacity: number;
   private followTarget = new THREE.Vector3();
   readonly software: boolean;
+  // dynamic resolution (off with ?resolution=fixed): the backing store shrinks while frames
+  // come slower than 30 fps, and grows back while they come faster than 50
+  readonly governor: ResolutionGovernor | null;
+  private readonly basePixelRatio: number;
   selected: string | null = null;
   follow = false;
   showTrue = true;
@@ -60,7 +65,9 @@ export class SceneView {
     // a software renderer (no GPU: SwiftShader, llvmpipe) gets no MSAA and 1 px per CSS px
     this.software = isSoftwareRenderer();
     this.renderer = new THREE.WebGLRenderer({ antialias: !this.software, powerPreference: 'high-performance' });
-    this.renderer.setPixelRatio(this.software ? 1 : Math.min(window.devicePixelRatio || 1, 2));
+    this.basePixelRatio = this.software ? 1 : Math.min(window.devicePixelRatio || 1, 2);
+    this.renderer.setPixelRatio(this.basePixelRatio);
+    this.governor = new URLSearchParams(location.search).get('resolution') === 'fixed' ? null : new ResolutionGovernor();
     this.canvas = this.renderer.domElement;
     this.canvas.className = 'scene-canvas';
     container.appendChild(this.canvas);
@@ -171,7 +178,16 @@ export class SceneView {
 
   render(): void {
     this.controls.update();
+    if (this.governor?.frame(performance.now())) {
+      this.renderer.setPixelRatio(this.basePixelRatio * this.governor.scale);
+      this.resize();
+    }
     this.renderer.render(this.scene, this.camera);
+  }
+
+  // Backing-store pixels per CSS pixel now (base ratio × the governor's scale).
+  get pixelRatio(): number {
+    return this.renderer.getPixelRatio();
   }
 
   // The ring point or vehicle under a client (CSS pixel) position; rings win over bodies.

@@ -429,7 +429,7 @@ export class App implements AppApi {
       sensorScreenPoint: (v, s) => this.scene.sensorToClient(v, s),
       bodyPointScreenPoint: (v, p) => this.scene.bodyPointToClient(v, p),
       plots: () => this.plots.stats(),
-      frames: () => ({ frames: this.frames, now_ms: performance.now(), fps: this.fpsWindow.length, draw_calls: this.scene.renderer.info.render.calls, ...this.timing }),
+      frames: () => ({ frames: this.frames, now_ms: performance.now(), fps: this.fpsWindow.length, draw_calls: this.scene.renderer.info.render.calls, pixel_ratio: this.scene.pixelRatio, resolution_scale: this.scene.governor?.scale ?? 1, ...this.timing }),
       errors: () => [...this.model.errors.list()],
       feedback: (name) => {
         const f = this.controls.feedback.get(name) ?? (name === 'replay' ? this.replayPanel.feedback : undefined);

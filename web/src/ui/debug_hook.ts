@@ -15,6 +15,8 @@ export interface FrameCounter {
   render_ms: number; // WebGL render call (the GPU/rasteriser may work after it returns),
   plots_ms: number; // plot redraw (10 Hz)
   draw_calls: number; // WebGL draw calls of the last frame
+  pixel_ratio: number; // canvas backing-store pixels per CSS pixel
+  resolution_scale: number; // the dynamic-resolution governor's factor (1 = full)
 }
 
 export interface DebugHook {
