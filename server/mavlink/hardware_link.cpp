@@ -82,7 +82,14 @@ void HardwareLink::collect_backend_events(double t_s) {
       if (e.kind == LinkEventKind::CommandAccepted) {
         events_.push_back(e);
         arm_after_offboard_ = false;
-        if (on_hardware_ && failsafe_.state() == FailsafeState::Nominal) backend_->arm(t_s);
+        if (!on_hardware_) {
+          emit(t_s, LinkEventKind::RequestRefused, "arm: switched back to sim before offboard was accepted, arming not sent");
+        } else if (failsafe_.state() != FailsafeState::Nominal) {
+          emit(t_s, LinkEventKind::RequestRefused,
+               std::string("arm: in failsafe ") + to_string(failsafe_.state()) + " when offboard was accepted, arming not sent");
+        } else {
+          backend_->arm(t_s);
+        }
         continue;
       }
       if (e.kind == LinkEventKind::CommandRejected || e.kind == LinkEventKind::CommandTimedOut) {

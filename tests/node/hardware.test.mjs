@@ -84,7 +84,9 @@ class Native {
     const old = this.messages.find(pred);
     if (old) return Promise.resolve(old);
     return new Promise((resolve, reject) => {
-      const t = setTimeout(() => reject(new Error(`timeout waiting for ${what}`)), ms);
+      // say what the link did meanwhile: a timeout alone does not tell a refusal from a hang
+      const seen = () => this.linkEvents().map((e) => `${e.kind}${e.command_name ? ':' + e.command_name : ''}${e.result !== undefined ? ' result ' + e.result : ''}${e.detail ? ' (' + e.detail + ')' : ''}`);
+      const t = setTimeout(() => reject(new Error(`timeout waiting for ${what}; link events so far: ${seen().join(', ') || 'none'}`)), ms);
       this.waiters.push({ pred, resolve: (m) => { clearTimeout(t); resolve(m); } });
     });
   }

@@ -247,3 +247,23 @@ TEST(HardwareE2e, KillStopsTheMotors) {
   // after a kill, arming is refused until the vehicle is switched again
   EXPECT_EQ(rig.hw->request("arm", "", rig.t).code, "killed");
 }
+
+// `arm` waits for the offboard ACK; a switch back to sim meanwhile cancels it, and says so
+// (an arm request is never dropped silently)
+TEST(HardwareE2e, ArmCancelledBySwitchingBackBeforeTheOffboardAck) {
+  test::HardwareRig rig;
+  rig.run_for(1.5);
+  ASSERT_TRUE(rig.hw->request("backend", "hardware", rig.t).ok);
+  const double t_arm = rig.t;
+  ASSERT_TRUE(rig.hw->request("arm", "", rig.t).ok);
+  ASSERT_TRUE(rig.hw->request("backend", "sim", rig.t).ok);  // before any ACK can arrive
+  rig.run_for(1.0);
+  SCOPED_TRACE(rig.event_list());
+  ASSERT_NE(rig.find(LinkEventKind::CommandAccepted, mav::kCmdDoSetMode, t_arm), nullptr);
+  const auto* refused = rig.find(LinkEventKind::RequestRefused, 0, t_arm);
+  ASSERT_NE(refused, nullptr);
+  EXPECT_EQ(refused->detail, "arm: switched back to sim before offboard was accepted, arming not sent");
+  EXPECT_EQ(rig.find(LinkEventKind::CommandSent, mav::kCmdComponentArmDisarm, t_arm), nullptr);
+  EXPECT_EQ(rig.elink->stats().commands_rx, 1u);  // the mode switch only
+  EXPECT_FALSE(rig.emu->armed());
+}
