@@ -1,6 +1,8 @@
 // HardwareLink (see hardware_link.hpp).
 #include "server/mavlink/hardware_link.hpp"
 
+#include <algorithm>
+#include <cstdio>
 #include <stdexcept>
 
 namespace phui::mavlink {
@@ -49,6 +51,9 @@ HardwareLink::HardwareLink(const HardwareLinkConfig& config, const VehicleParams
         return config.failsafe;
       }(), nominal_) {
   if (!backend_) throw std::invalid_argument("HardwareLink: no backend");
+  if (!(config.offboard_warmup_s >= 0.0) || !(config.offboard_warmup_s <= 10.0))
+    throw std::invalid_argument("HardwareLink: offboard_warmup_s must be in [0, 10] (got " +
+                                std::to_string(config.offboard_warmup_s) + ")");
   stack_.set_armed(false);
   events_.reserve(64);
   scratch_.reserve(64);
@@ -132,6 +137,36 @@ void HardwareLink::on_failsafe_transition(FailsafeState, FailsafeState to, doubl
   }
 }
 
+void HardwareLink::note_connection(bool connected, double t_s) {
+  if (connected && !was_connected_) link_up_since_s_ = t_s;
+  was_connected_ = connected;
+}
+
+double HardwareLink::stream_warmup_left_s(double t_s) const {
+  if (!was_connected_) return config_.offboard_warmup_s;
+  return std::max(0.0, link_up_since_s_ + config_.offboard_warmup_s - t_s);
+}
+
+void HardwareLink::continue_deferred_arm(const LinkStatus& status, double t_s) {
+  // (arm waiting for the setpoint stream, this tick's state) => offboard requested once the
+  // stream is warm; the arm cancelled (and said so) when it can no longer go ahead
+  const char* why = nullptr;
+  if (!on_hardware_) why = "arm: switched back to sim during the setpoint warm-up, arming not sent";
+  else if (failsafe_.state() != FailsafeState::Nominal) why = "arm: failsafe during the setpoint warm-up, arming not sent";
+  else if (!status.connected) why = "arm: link lost during the setpoint warm-up, arming not sent";
+  if (why) {
+    arm_waiting_for_stream_ = false;
+    emit(t_s, LinkEventKind::RequestRefused, why);
+    return;
+  }
+  if (stream_warmup_left_s(t_s) > 0.0) return;
+  arm_waiting_for_stream_ = false;
+  if (status.armed) return;  // armed meanwhile (by the pilot's radio): nothing to do
+  arm_after_offboard_ = true;
+  backend_->set_offboard(t_s);
+  collect_backend_events(t_s);
+}
+
 void HardwareLink::tick(double t_s) {
   const double dt = have_tick_ ? t_s - last_tick_s_ : 1.0 / nominal_.control_rate_Hz;
   backend_->poll(t_s);
@@ -139,6 +174,7 @@ void HardwareLink::tick(double t_s) {
   const LinkStatus status = backend_->status(t_s);
   const Measurement& raw = backend_->measurement(t_s);
   m_ = raw;
+  note_connection(status.connected, t_s);
 
   if (on_hardware_) {
     const FailsafeState before = failsafe_.state();
@@ -171,6 +207,8 @@ void HardwareLink::tick(double t_s) {
       stack_.set_armed(false);
     }
   }
+
+  if (arm_waiting_for_stream_) continue_deferred_arm(status, t_s);
 
   const Command& cmd = stack_.step(m_, dt > 0.0 ? dt : 1.0 / nominal_.control_rate_Hz);
   Command out = cmd;
@@ -244,6 +282,13 @@ OpResult HardwareLink::request(HardwareOp op, double t_s) {
       // HEARTBEAT (1 Hz) may be stale — after a disarm or kill the autopilot has left
       // offboard up to a second before the link hears of it, and arming then would leave
       // the vehicle armed in standby. Requesting a mode the vehicle is in is acknowledged.
+      note_connection(status.connected, t_s);
+      if (const double wait = stream_warmup_left_s(t_s); wait > 0.0) {
+        arm_waiting_for_stream_ = true;
+        char msg[128];
+        std::snprintf(msg, sizeof msg, "offboard + arm requested (in %.2f s: the setpoint stream warms up first)", wait);
+        return OpResult::accepted(msg);
+      }
       arm_after_offboard_ = true;
       backend_->set_offboard(t_s);
       collect_backend_events(t_s);
@@ -252,6 +297,7 @@ OpResult HardwareLink::request(HardwareOp op, double t_s) {
     case HardwareOp::Disarm:
       if (!status.connected) return refuse("link_unhealthy", "link not connected");
       arm_after_offboard_ = false;
+      arm_waiting_for_stream_ = false;
       backend_->disarm(t_s);
       collect_backend_events(t_s);
       return OpResult::accepted("disarm requested (the autopilot refuses in flight: use land or kill)");
@@ -269,6 +315,7 @@ OpResult HardwareLink::request(HardwareOp op, double t_s) {
     case HardwareOp::Kill: {
       // always allowed: stop the motors whatever the state
       arm_after_offboard_ = false;
+      arm_waiting_for_stream_ = false;
       const FailsafeState before = failsafe_.state();
       failsafe_.kill(t_s);
       if (failsafe_.state() != before) on_failsafe_transition(before, failsafe_.state(), t_s);

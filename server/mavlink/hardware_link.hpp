@@ -16,7 +16,9 @@
 // Operator requests (request()) never block: COMMAND_LONGs go out, their ACKs arrive as
 // events. `arm` switches to offboard first and sends the arm command only once the mode
 // switch is accepted (PX4 rule: setpoints already stream — this link streams them from
-// the first tick, zero thrust while disarmed).
+// the first tick, zero thrust while disarmed; an `arm` within offboard_warmup_s of the
+// link coming up waits for the rest of it). An arm that can no longer go ahead (switch
+// back to sim, failsafe, disarm, kill) is cancelled with a request_refused event.
 // Not thread-safe: the world/control thread owns it (the server forwards requests there).
 #include <memory>
 #include <optional>
@@ -39,6 +41,10 @@ struct HardwareLinkConfig {
   double takeoff_duration_s = 3.0;
   double airborne_height_m = 0.3;     // above this at arming: hover instead of take-off
   double land_speed_mps = 0.3;
+  // `arm` requests offboard only once setpoints have streamed this long since the link
+  // came up: PX4 (and the emulator) deny offboard without a stream of > 2 Hz over the
+  // last second, and until the vehicle's first frame the setpoints have nowhere to go
+  double offboard_warmup_s = 1.0;
 };
 
 enum class HardwareOp : uint8_t { SwitchToHardware, SwitchToSim, Arm, Disarm, Land, Kill };
@@ -98,11 +104,18 @@ class HardwareLink {
   Measurement m_;
   bool on_hardware_ = false;
   bool stack_armed_ = false;
-  bool arm_after_offboard_ = false;
+  bool arm_after_offboard_ = false;  // offboard requested for an arm: arm on its ACK
+  bool arm_waiting_for_stream_ = false;  // arm requested within the warm-up: offboard later
+  bool was_connected_ = false;
+  double link_up_since_s_ = 0.0;  // valid while was_connected_
   bool have_tick_ = false;
   double last_tick_s_ = 0.0;
   std::vector<LinkEvent> events_;
   std::vector<LinkEvent> scratch_;
+
+  void note_connection(bool connected, double t_s);  // tracks when the link came up
+  double stream_warmup_left_s(double t_s) const;     // of offboard_warmup_s since then
+  void continue_deferred_arm(const LinkStatus& status, double t_s);
 };
 
 }  // namespace phui::mavlink

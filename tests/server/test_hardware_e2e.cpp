@@ -267,3 +267,43 @@ TEST(HardwareE2e, ArmCancelledBySwitchingBackBeforeTheOffboardAck) {
   EXPECT_EQ(rig.elink->stats().commands_rx, 1u);  // the mode switch only
   EXPECT_FALSE(rig.emu->armed());
 }
+
+// PX4 denies offboard without a setpoint stream over the last second; an `arm` right after
+// the link comes up waits for offboard_warmup_s of stream, then switches and arms
+TEST(HardwareE2e, ArmRightAfterLinkUpWaitsForTheSetpointStream) {
+  test::HardwareRig rig;
+  ASSERT_TRUE(rig.run_until([&] { return rig.hw->health(rig.t).healthy(); }, 3.0));
+  const auto* up = rig.find(LinkEventKind::LinkUp);
+  ASSERT_NE(up, nullptr);
+  const double t_up = up->t_s;
+  ASSERT_LT(rig.t - t_up, 0.9) << "healthy too late for this test";
+  ASSERT_TRUE(rig.hw->request("backend", "hardware", rig.t).ok);
+  const auto arm = rig.hw->request("arm", "", rig.t);
+  ASSERT_TRUE(arm.ok);
+  EXPECT_NE(arm.message.find("the setpoint stream warms up first"), std::string::npos) << arm.message;
+  ASSERT_TRUE(rig.run_until([&] { return rig.emu->armed(); }, 3.0)) << rig.event_list();
+  SCOPED_TRACE(rig.event_list());
+  const auto* mode = rig.find(LinkEventKind::CommandSent, mav::kCmdDoSetMode);
+  ASSERT_NE(mode, nullptr);
+  EXPECT_GE(mode->t_s, t_up + mavlink::HardwareLinkConfig{}.offboard_warmup_s - 1e-9);
+  EXPECT_LE(mode->t_s, t_up + mavlink::HardwareLinkConfig{}.offboard_warmup_s + 2.0 * rig.dt);
+  EXPECT_EQ(rig.find(LinkEventKind::CommandRejected), nullptr);
+  EXPECT_EQ(rig.find(LinkEventKind::RequestRefused), nullptr);
+}
+
+TEST(HardwareE2e, ArmWaitingForTheStreamIsCancelledBySwitchingBack) {
+  test::HardwareRig rig;
+  ASSERT_TRUE(rig.run_until([&] { return rig.hw->health(rig.t).healthy(); }, 3.0));
+  ASSERT_TRUE(rig.hw->request("backend", "hardware", rig.t).ok);
+  ASSERT_TRUE(rig.hw->request("arm", "", rig.t).ok);
+  rig.run_for(0.1);
+  ASSERT_TRUE(rig.hw->request("backend", "sim", rig.t).ok);
+  rig.run_for(2.0);
+  SCOPED_TRACE(rig.event_list());
+  const auto* refused = rig.find(LinkEventKind::RequestRefused);
+  ASSERT_NE(refused, nullptr);
+  EXPECT_EQ(refused->detail, "arm: switched back to sim during the setpoint warm-up, arming not sent");
+  EXPECT_EQ(rig.find(LinkEventKind::CommandSent), nullptr);  // neither mode switch nor arm
+  EXPECT_EQ(rig.elink->stats().commands_rx, 0u);
+  EXPECT_FALSE(rig.emu->armed());
+}
