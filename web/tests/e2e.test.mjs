@@ -267,6 +267,10 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
     assert.match(fb.text, /mu_kg/, `the message names the parameter: ${fb.text}`);
     assert.equal(await page.locator('[data-feedback="param:mu"]').isVisible(), true);
     assert.ok((await hook(page, () => window.__phui.errors())).length > errorsBefore);
+    // the status bar refreshes at 4 Hz (on animation frames): wait for its next refresh
+    await page
+      .waitForFunction(() => /mu_kg/.test(document.querySelector('[data-status=error]')?.textContent ?? ''), undefined, { timeout: 5000, polling: 100 })
+      .catch(() => {});
     assert.match(await page.locator('[data-status=error]').innerText(), /mu_kg/);
     await page.locator('[data-feedback="param:mu"]').scrollIntoViewIfNeeded();
     await shot(page, '04-refused.png');
