@@ -6,8 +6,12 @@
 // Why not std::mt19937_64 + std::normal_distribution: the generator is portable, but the
 // standard distributions are implementation-defined, so results would differ between
 // libstdc++ and libc++. The uniform and normal transforms below are written out
-// (53-bit mantissa uniform, Marsaglia polar normal with a cached spare), so the same
-// seed gives the same doubles everywhere.
+// (53-bit mantissa uniform; normal: the ziggurat of Marsaglia & Tsang 2000 with 256
+// layers, its table built once from std::exp/std::log/std::sqrt), so the same seed gives
+// the same doubles everywhere the C library's exp and log are correctly rounded (glibc's).
+// The ziggurat takes one 64-bit draw per normal in 98.8 % of the draws (layer index,
+// sign and a 53-bit uniform from disjoint bits), against a log, a sqrt and a division per
+// pair for the polar method: the simulated IMU draws 12 normals per sample.
 //
 // Sub-streams: derive_seed(world_seed, a, b) mixes identifiers into a new seed with
 // splitmix64, so each vehicle/sensor has its own stream and adding one vehicle never
@@ -71,8 +75,6 @@ class Rng {
   void reseed(uint64_t seed) {
     uint64_t sm = seed;
     for (auto& w : s_) w = splitmix64(sm);
-    has_spare_ = false;
-    spare_ = 0.0;
   }
 
   static constexpr uint64_t min() { return 0; }
@@ -101,32 +103,55 @@ class Rng {
   // true with probability p (p <= 0: never, p >= 1: always)
   bool bernoulli(double p) { return uniform() < p; }
 
-  // standard normal N(0, 1), Marsaglia polar method (one spare cached)
+  // standard normal N(0, 1): ziggurat, 256 layers of equal area (see the header)
   double normal() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
+    const Ziggurat& z = ziggurat();
+    for (;;) {
+      const uint64_t u = next_u64();
+      const int i = static_cast<int>(u & 0xFF);              // layer
+      const double sign = (u & 0x100) ? -1.0 : 1.0;           // bit 8
+      const double x = static_cast<double>(u >> 11) * 0x1.0p-53 * z.x[i];
+      if (x < z.x[i + 1]) return sign * x;                   // inside the layer's core
+      if (i == 0) {                                          // the tail beyond R
+        double a = 0.0, b = 0.0;
+        do {
+          a = -std::log(1.0 - uniform()) / Ziggurat::kR;
+          b = -std::log(1.0 - uniform());
+        } while (2.0 * b < a * a);
+        return sign * (Ziggurat::kR + a);
+      }
+      // the wedge between the layer's rectangle and the curve
+      if (z.f[i] + uniform() * (z.f[i + 1] - z.f[i]) < std::exp(-0.5 * x * x)) return sign * x;
     }
-    double u = 0.0, v = 0.0, s = 0.0;
-    do {
-      u = 2.0 * uniform() - 1.0;
-      v = 2.0 * uniform() - 1.0;
-      s = u * u + v * v;
-    } while (s >= 1.0 || s == 0.0);
-    const double f = std::sqrt(-2.0 * std::log(s) / s);
-    spare_ = v * f;
-    has_spare_ = true;
-    return u * f;
   }
 
   // N(mean, sigma²); sigma <= 0 returns mean without consuming draws
   double normal(double mean, double sigma) { return sigma > 0.0 ? mean + sigma * normal() : mean; }
 
  private:
+  // Layer i (0..255) has width x[i] and spans the heights f[i] .. f[i+1] of
+  // f(x) = exp(−x²/2); layer 0 is the base strip plus the tail beyond x[1] = R; x[256] = 0.
+  struct Ziggurat {
+    static constexpr double kR = 3.6541528853610088;   // start of the tail
+    static constexpr double kV = 4.92867323399e-3;     // area of every layer
+    double x[257];
+    double f[257];
+    Ziggurat() {
+      auto fx = [](double v) { return std::exp(-0.5 * v * v); };
+      x[0] = kV / fx(kR);
+      x[1] = kR;
+      for (int i = 2; i < 256; ++i) x[i] = std::sqrt(-2.0 * std::log(kV / x[i - 1] + fx(x[i - 1])));
+      x[256] = 0.0;
+      for (int i = 0; i < 257; ++i) f[i] = fx(x[i]);
+    }
+  };
+  static const Ziggurat& ziggurat() {
+    static const Ziggurat z;
+    return z;
+  }
+
   static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
   uint64_t s_[4] = {0, 0, 0, 0};
-  bool has_spare_ = false;
-  double spare_ = 0.0;
 };
 
 }  // namespace phui

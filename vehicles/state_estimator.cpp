@@ -13,11 +13,35 @@ constexpr double kMaxAbsInput = 1e6;  // larger sensor values are implausible: r
 
 std::string got(double x) { return " (got " + std::to_string(x) + ")"; }
 
-// Exp: so(3) → SO(3)
+// Exp: so(3) → SO(3), Rodrigues: R = I + a [θ]× + b [θ]×², a = sin|θ| / |θ|,
+// b = (1 − cos|θ|) / |θ|². Below |θ| = 0.01 rad (every IMU interval: 1 ms at < 10 rad/s)
+// a and b come from their Taylor series, whose first omitted terms (|θ|⁸/9!, |θ|⁸/10!)
+// are below 3e-22: as exact as sin and cos, without them, the square root or a division.
 Mat3 so3_exp(const Vec3& theta) {
-  const double angle = theta.norm();
-  if (angle < 1e-300) return Mat3::Identity();
-  return Eigen::AngleAxisd(angle, theta / angle).toRotationMatrix();
+  const double t2 = theta.squaredNorm();
+  double a, b;
+  if (t2 < 1e-4) {
+    a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0));
+    b = 0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0)));
+  } else {
+    const double t = std::sqrt(t2);
+    const double h = std::sin(0.5 * t);
+    a = std::sin(t) / t;
+    b = 2.0 * h * h / t2;  // 1 − cos t = 2 sin²(t/2), no cancellation
+  }
+  const double x = theta.x(), y = theta.y(), z = theta.z();
+  Mat3 R;
+  // I + a K + b K², K = [θ]×, K² = θθᵀ − |θ|² I
+  R(0, 0) = 1.0 + b * (x * x - t2);
+  R(1, 1) = 1.0 + b * (y * y - t2);
+  R(2, 2) = 1.0 + b * (z * z - t2);
+  R(0, 1) = b * x * y - a * z;
+  R(1, 0) = b * x * y + a * z;
+  R(0, 2) = b * x * z + a * y;
+  R(2, 0) = b * x * z - a * y;
+  R(1, 2) = b * y * z - a * x;
+  R(2, 1) = b * y * z + a * x;
+  return R;
 }
 
 // Log: SO(3) → so(3) (rotation vector, angle in [0, π])
