@@ -1013,32 +1013,10 @@ void World::pre_update() {
   // (queued commands, scripts, motor commands, disturbances) => forces on the Bullet bodies
   apply_queued_commands();
   const double t = time_s();
-  const double dt = def_.physics_dt_s;
 
-  // vehicles: pre-step state, accumulators
+  // vehicles: pre-step state, accumulators (per vehicle, on the pool)
   const size_t n_slots = vehicles_.size();
-  for (size_t vi = 0; vi < n_slots; ++vi) {
-    if (vi + 2 < n_slots) prefetch_vehicle_slot(*vehicles_[vi + 2], false);
-    if (vi + 1 < n_slots) prefetch_vehicle_parts(*vehicles_[vi + 1], false);
-    VehicleSlot& s = *vehicles_[vi];
-    if (!s.alive) continue;
-    s.p0 = s.plant->p_W_m();
-    s.R0 = s.plant->R_WB();
-    s.v0 = s.plant->v_W_mps();
-    s.w0_W = s.plant->omega_W_radps();
-    s.F_known_W.setZero();
-    s.tau_known_B.setZero();
-    s.F_int_W.setZero();
-    s.tau_int_B.setZero();
-    s.F_contact_W.setZero();
-    s.tau_contact_W.setZero();
-    s.ring_load = RingLoad{};
-    s.n_ring_F = 0;
-    s.ring_eager = false;
-    s.snap.n_contacts = 0;
-    s.snap.contacts_not_listed = 0;
-    s.n_partners = 0;
-  }
+  impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles_state, this);
 
   // avatars: start due actions, arm and grip forces
   for (size_t ai = 0; ai < avatars_.size(); ++ai) {
@@ -1118,12 +1096,48 @@ void World::pre_update() {
     }
   }
 
-  // vehicles: motors, rotor forces, disturbances, drag
-  const double ground_z = def_.ground ? 0.0 : std::numeric_limits<double>::quiet_NaN();
-  for (size_t vi = 0; vi < n_slots; ++vi) {
-    if (vi + 2 < n_slots) prefetch_vehicle_slot(*vehicles_[vi + 2], false);
-    if (vi + 1 < n_slots) prefetch_vehicle_parts(*vehicles_[vi + 1], false);
-    VehicleSlot& s = *vehicles_[vi];
+  // vehicles: motors, rotor forces, disturbances, drag (per vehicle, on the pool)
+  impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles_forces, this);
+}
+
+void World::pre_update_vehicles_state(void* world, int begin, int end, int /*worker*/) {
+  // (slots [begin, end)) => their pre-step pose and velocity, accumulators cleared
+  World& w = *static_cast<World*>(world);
+  for (int vi = begin; vi < end; ++vi) {
+    if (vi + 2 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 2)], false);
+    if (vi + 1 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 1)], false);
+    VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
+    if (!s.alive) continue;
+    s.p0 = s.plant->p_W_m();
+    s.R0 = s.plant->R_WB();
+    s.v0 = s.plant->v_W_mps();
+    s.w0_W = s.plant->omega_W_radps();
+    s.F_known_W.setZero();
+    s.tau_known_B.setZero();
+    s.F_int_W.setZero();
+    s.tau_int_B.setZero();
+    s.F_contact_W.setZero();
+    s.tau_contact_W.setZero();
+    s.ring_load = RingLoad{};
+    s.n_ring_F = 0;
+    s.ring_eager = false;
+    s.snap.n_contacts = 0;
+    s.snap.contacts_not_listed = 0;
+    s.n_partners = 0;
+  }
+}
+
+void World::pre_update_vehicles_forces(void* world, int begin, int end, int /*worker*/) {
+  // (slots [begin, end), their commands) => motor speeds; rotor, disturbance and drag
+  // forces applied to their own Bullet bodies (no other body is touched)
+  World& w = *static_cast<World*>(world);
+  const double t = w.time_s();
+  const double dt = w.def_.physics_dt_s;
+  const double ground_z = w.def_.ground ? 0.0 : std::numeric_limits<double>::quiet_NaN();
+  for (int vi = begin; vi < end; ++vi) {
+    if (vi + 2 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 2)], false);
+    if (vi + 1 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 1)], false);
+    VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;
     // motors: (command) => ω through the first-order lag
     if (s.stack) {
@@ -1141,12 +1155,12 @@ void World::pre_update() {
     s.tau_known_B += s.rotor.extra_torque_B_Nm;
     // disturbances: force at a point (+ free torque)
     for (const Disturbance& d : s.disturbances) {
-      const DisturbanceWrench w = disturbance_wrench(d, t, s.R0);
-      if (!w.active) continue;
-      F_W += w.F_W_N;
-      tau_B += w.torque_about_com_B_Nm;
-      s.F_known_W += w.F_W_N;
-      s.tau_known_B += w.torque_about_com_B_Nm;
+      const DisturbanceWrench dist = disturbance_wrench(d, t, s.R0);
+      if (!dist.active) continue;
+      F_W += dist.F_W_N;
+      tau_B += dist.torque_about_com_B_Nm;
+      s.F_known_W += dist.F_W_N;
+      s.tau_known_B += dist.torque_about_com_B_Nm;
     }
     if (s.def.airframe_drag) {
       const DragWrench dw = aerodynamic_drag(s.def.drag, wind, s.v0, s.R0, s.R0.transpose() * s.w0_W);

@@ -29,9 +29,11 @@
 //
 // Lifetime and threads: not thread-safe; one thread owns a World (the server steps it on
 // its physics thread and forwards its clients' commands there). Inside step(), with
-// WorldDef::threads > 1, the per-vehicle part of PostUpdate (ring model, truth, sensors,
-// estimator, stack) fans out to the World's own thread pool after the calling thread has
-// read Bullet's manifolds into per-vehicle buffers; events are emitted afterwards in slot
+// WorldDef::threads > 1, the per-vehicle parts of PreUpdate (pre-step state; motors,
+// rotor, disturbance and drag forces on the vehicle's own body — the avatars' grip forces
+// stay on the calling thread between the two) and of PostUpdate (ring model, truth,
+// sensors, estimator, stack) fan out to the World's own thread pool, the latter after the
+// calling thread has read Bullet's manifolds into per-vehicle buffers; events are emitted afterwards in slot
 // order, so every output is the same for any thread count. Ids are small values;
 // a removed object's id is stale and rejected. References returned by vehicle()/avatar()
 // stay valid until that object is removed and are updated in place by step().
@@ -289,6 +291,8 @@ class World {
   void post_update();
   struct WorkerProfile;
   // the per-vehicle part of PostUpdate for slots [begin, end) (runs on pool worker `worker`)
+  static void pre_update_vehicles_state(void* world, int begin, int end, int worker);
+  static void pre_update_vehicles_forces(void* world, int begin, int end, int worker);
   static void post_update_vehicles(void* world, int begin, int end, int worker);
   void post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof);
   // cache hints for a vehicle coming up in a loop (engine/prefetch.hpp; never change a

@@ -109,7 +109,7 @@ Vec3 grid_position(int i, int n) {
 
 VehicleDef hover_def(int i, int n, SensorMode sensors) {
   VehicleDef d;
-  d.name = "v" + std::to_string(i);
+  d.name = std::string("v").append(std::to_string(i));  // not "v" + …: GCC 12's -Wrestrict false positive (PR105329)
   d.p_W_m = grid_position(i, n);
   d.trajectory.position_W_m = d.p_W_m;
   d.sensors.mode = sensors;
