@@ -16,9 +16,11 @@ inline void cpu_relax() {
 #endif
 }
 
-// Spin iterations before sleeping on the futex: ~10-20 µs of pause instructions. Long
-// enough to catch the next dispatch of a 1 kHz loop that is busy, short enough not to
-// burn a core that other processes (or the caller) need when the world is idle.
+// Spin iterations before sleeping on the futex. A pause costs 10–140 cycles depending on
+// the CPU: 4000 of them take 86 µs on this project's CI machine (AMD EPYC, measured).
+// Long enough to catch the next dispatch within a step (the pre-update's two loops, the
+// post-update after a short Bullet step), short enough not to burn a core that other
+// processes (or the caller) need when the world is idle.
 constexpr int kSpinIterations = 4000;
 
 }  // namespace
