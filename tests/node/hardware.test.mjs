@@ -13,8 +13,8 @@ import { spawn } from 'node:child_process';
 import { existsSync, readFileSync, readdirSync } from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import WebSocket from 'ws';
 import Ajv from 'ajv';
+import { NativeClient } from './native_client.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const PHUI_BIN = process.env.PHUI_BIN || path.resolve(here, '../../build/phui');
@@ -63,39 +63,14 @@ after(() => {
   for (const p of [emulator, serve]) if (p && p.exitCode === null && p.signalCode === null) p.kill('SIGKILL');
 });
 
-class Native {
+class Native extends NativeClient {
   constructor(query = '') {
-    this.ws = new WebSocket(`ws://127.0.0.1:${port}/${query}`);
-    this.messages = [];
-    this.waiters = [];
-    this.nextId = 1;
-    this.ws.on('message', (data) => {
-      const msg = JSON.parse(data.toString());
-      recorded.server.push(msg);
-      this.messages.push(msg);
-      this.waiters = this.waiters.filter((w) => !(w.pred(msg) && (w.resolve(msg), true)));
-    });
-    this.opened = new Promise((resolve, reject) => {
-      this.ws.once('open', resolve);
-      this.ws.once('error', reject);
-    });
+    super(`ws://127.0.0.1:${port}/${query}`, { recorded });
   }
-  wait(pred, ms, what) {
-    const old = this.messages.find(pred);
-    if (old) return Promise.resolve(old);
-    return new Promise((resolve, reject) => {
-      // say what the link did meanwhile: a timeout alone does not tell a refusal from a hang
-      const seen = () => this.linkEvents().map((e) => `${e.kind}${e.command_name ? ':' + e.command_name : ''}${e.result !== undefined ? ' result ' + e.result : ''}${e.detail ? ' (' + e.detail + ')' : ''}`);
-      const t = setTimeout(() => reject(new Error(`timeout waiting for ${what}; link events so far: ${seen().join(', ') || 'none'}`)), ms);
-      this.waiters.push({ pred, resolve: (m) => { clearTimeout(t); resolve(m); } });
-    });
-  }
-  async request(req) {
-    const id = this.nextId++;
-    const sent = { ...req, id };
-    recorded.client.push(sent);
-    this.ws.send(JSON.stringify(sent));
-    return this.wait((m) => m.id === id && 'ok' in m, 10000, `the reply to ${req.op}`);
+  // a timeout alone does not tell a refusal from a hang: say what the link did meanwhile
+  timeoutContext() {
+    const seen = this.linkEvents().map((e) => `${e.kind}${e.command_name ? ':' + e.command_name : ''}${e.result !== undefined ? ' result ' + e.result : ''}${e.detail ? ' (' + e.detail + ')' : ''}`);
+    return `; link events so far: ${seen.join(', ') || 'none'}`;
   }
   linkEvents(kind) {
     return this.messages.filter((m) => m.op === 'events').flatMap((m) => m.events)
@@ -104,7 +79,6 @@ class Native {
   waitLink(kind, ms = 15000) {
     return this.wait((m) => m.op === 'events' && m.events.some((e) => e.type === 'link' && e.kind === kind), ms, `link ${kind}`);
   }
-  close() { this.ws.close(); }
 }
 
 const uav1 = (m) => m.op === 'telemetry' && m.channel === 'world' && m.data.vehicles.find((v) => v.name === 'uav1');

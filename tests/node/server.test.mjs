@@ -14,6 +14,7 @@ import { fileURLToPath } from 'node:url';
 import WebSocket from 'ws';
 import Ajv from 'ajv';
 import foxglove from '@foxglove/ws-protocol';
+import { NativeClient } from './native_client.mjs';
 
 const { FoxgloveClient } = foxglove;
 const here = path.dirname(fileURLToPath(import.meta.url));
@@ -74,46 +75,10 @@ after(async () => {
 
 // ---- a native client that records its traffic -----------------------------------------------
 
-class Native {
+class Native extends NativeClient {
   constructor(query = '', protocols = undefined) {
-    this.ws = new WebSocket(`ws://127.0.0.1:${port}/${query}`, protocols);
-    this.messages = [];
-    this.waiters = [];
-    this.nextId = 1;
-    this.ws.on('message', (data, isBinary) => {
-      assert.equal(isBinary, false, 'the native protocol sends text frames only');
-      const msg = JSON.parse(data.toString());
-      recorded.server.push(msg);
-      this.messages.push(msg);
-      this.waiters = this.waiters.filter((w) => !(w.pred(msg) && (w.resolve(msg), true)));
-    });
-    this.opened = new Promise((resolve, reject) => {
-      this.ws.once('open', resolve);
-      this.ws.once('error', reject);
-    });
-    this.closed = new Promise((resolve) => this.ws.once('close', (code) => resolve(code)));
+    super(`ws://127.0.0.1:${port}/${query}`, { protocols, recorded });
   }
-  wait(pred, ms = 10000, what = 'a message') {
-    const old = this.messages.find(pred);
-    if (old) return Promise.resolve(old);
-    return new Promise((resolve, reject) => {
-      const t = setTimeout(() => reject(new Error(`timeout waiting for ${what}`)), ms);
-      this.waiters.push({ pred, resolve: (m) => { clearTimeout(t); resolve(m); } });
-    });
-  }
-  send(req) {
-    recorded.client.push(req);
-    this.ws.send(JSON.stringify(req));
-  }
-  async request(req) {
-    const id = this.nextId++;
-    const sent = { ...req, id };
-    this.send(sent);
-    const reply = await this.wait((m) => m.id === id && 'ok' in m, 10000, `the reply to ${req.op}`);
-    recorded.pairs.push({ req: sent, reply });
-    return reply;
-  }
-  close() { this.ws.close(); return this.closed; }
 }
 
 const telemetry = (c, channel) => c.messages.filter((m) => m.op === 'telemetry' && m.channel === channel);
