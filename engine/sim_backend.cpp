@@ -34,6 +34,7 @@ LinkStatus SimBackend::status(double) const {
   const bool alive = world_.has_vehicle(id_);
   s.connected = alive;
   s.link_age_s = s.heartbeat_age_s = s.pose_age_s = s.imu_age_s = alive ? 0.0 : 1e9;
+  s.connected_for_s = alive ? 1e9 : 0.0;  // always up
   s.armed = armed_;
   s.offboard = true;
   s.frames_tx = commands_;

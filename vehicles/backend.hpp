@@ -41,6 +41,7 @@ inline const char* to_string(BackendKind k) { return k == BackendKind::Sim ? "si
 struct LinkStatus {
   bool connected = false;            // heard from the vehicle within the link timeout
   double link_age_s = 1e9;           // since the last valid frame of the vehicle (any message)
+  double connected_for_s = 0.0;      // since the link came up (0 while not connected)
   double heartbeat_age_s = 1e9;      // since its last HEARTBEAT
   double pose_age_s = 1e9;           // since the last pose sample (motion capture or autopilot)
   double imu_age_s = 1e9;            // since the last IMU sample

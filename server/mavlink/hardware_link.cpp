@@ -137,14 +137,8 @@ void HardwareLink::on_failsafe_transition(FailsafeState, FailsafeState to, doubl
   }
 }
 
-void HardwareLink::note_connection(bool connected, double t_s) {
-  if (connected && !was_connected_) link_up_since_s_ = t_s;
-  was_connected_ = connected;
-}
-
-double HardwareLink::stream_warmup_left_s(double t_s) const {
-  if (!was_connected_) return config_.offboard_warmup_s;
-  return std::max(0.0, link_up_since_s_ + config_.offboard_warmup_s - t_s);
+double HardwareLink::stream_warmup_left_s(const LinkStatus& status) const {
+  return std::max(0.0, config_.offboard_warmup_s - status.connected_for_s);
 }
 
 void HardwareLink::continue_deferred_arm(const LinkStatus& status, double t_s) {
@@ -159,7 +153,7 @@ void HardwareLink::continue_deferred_arm(const LinkStatus& status, double t_s) {
     emit(t_s, LinkEventKind::RequestRefused, why);
     return;
   }
-  if (stream_warmup_left_s(t_s) > 0.0) return;
+  if (stream_warmup_left_s(status) > 0.0) return;
   arm_waiting_for_stream_ = false;
   if (status.armed) return;  // armed meanwhile (by the pilot's radio): nothing to do
   arm_after_offboard_ = true;
@@ -174,7 +168,6 @@ void HardwareLink::tick(double t_s) {
   const LinkStatus status = backend_->status(t_s);
   const Measurement& raw = backend_->measurement(t_s);
   m_ = raw;
-  note_connection(status.connected, t_s);
 
   if (on_hardware_) {
     const FailsafeState before = failsafe_.state();
@@ -282,8 +275,7 @@ OpResult HardwareLink::request(HardwareOp op, double t_s) {
       // HEARTBEAT (1 Hz) may be stale — after a disarm or kill the autopilot has left
       // offboard up to a second before the link hears of it, and arming then would leave
       // the vehicle armed in standby. Requesting a mode the vehicle is in is acknowledged.
-      note_connection(status.connected, t_s);
-      if (const double wait = stream_warmup_left_s(t_s); wait > 0.0) {
+      if (const double wait = stream_warmup_left_s(status); wait > 0.0) {
         arm_waiting_for_stream_ = true;
         char msg[128];
         std::snprintf(msg, sizeof msg, "offboard + arm requested (in %.2f s: the setpoint stream warms up first)", wait);

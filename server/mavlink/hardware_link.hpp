@@ -106,15 +106,12 @@ class HardwareLink {
   bool stack_armed_ = false;
   bool arm_after_offboard_ = false;  // offboard requested for an arm: arm on its ACK
   bool arm_waiting_for_stream_ = false;  // arm requested within the warm-up: offboard later
-  bool was_connected_ = false;
-  double link_up_since_s_ = 0.0;  // valid while was_connected_
   bool have_tick_ = false;
   double last_tick_s_ = 0.0;
   std::vector<LinkEvent> events_;
   std::vector<LinkEvent> scratch_;
 
-  void note_connection(bool connected, double t_s);  // tracks when the link came up
-  double stream_warmup_left_s(double t_s) const;     // of offboard_warmup_s since then
+  double stream_warmup_left_s(const LinkStatus& status) const;  // of offboard_warmup_s since link-up
   void continue_deferred_arm(const LinkStatus& status, double t_s);
 };
 

@@ -249,7 +249,10 @@ void MavlinkBackend::on_pose(const PoseSample& s, double t_arrival_s) {
 
 void MavlinkBackend::update_link_events(double t_s) {
   const bool connected = t_s - last_rx_s_ <= config_.link_timeout_s;
-  if (connected != connected_) emit(t_s, connected ? LinkEventKind::LinkUp : LinkEventKind::LinkLost);
+  if (connected != connected_) {
+    emit(t_s, connected ? LinkEventKind::LinkUp : LinkEventKind::LinkLost);
+    if (connected) link_up_s_ = t_s;
+  }
   connected_ = connected;
   const bool hb = t_s - last_heartbeat_s_ <= config_.heartbeat_timeout_s;
   if (heartbeat_ok_ && !hb) emit(t_s, LinkEventKind::HeartbeatLost);
@@ -309,6 +312,8 @@ LinkStatus MavlinkBackend::status(double t_s) const {
   LinkStatus s;
   s.link_age_s = t_s - last_rx_s_;
   s.connected = s.link_age_s <= config_.link_timeout_s;
+  // up since the LinkUp edge; a link up but not yet polled has only just come up
+  s.connected_for_s = s.connected && connected_ ? t_s - link_up_s_ : 0.0;
   s.heartbeat_age_s = t_s - last_heartbeat_s_;
   s.pose_age_s = t_s - last_pose_s_;
   s.imu_age_s = t_s - last_imu_s_;

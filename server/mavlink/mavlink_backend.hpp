@@ -192,6 +192,7 @@ class MavlinkBackend final : public Backend {
 
   // link-state edges
   bool connected_ = false, heartbeat_ok_ = false, pose_ok_ = false;
+  double link_up_s_ = 0.0;  // time of the last LinkUp edge (valid while connected_)
 
   Measurement m_;
   Command last_cmd_;
