@@ -6,6 +6,7 @@
 #include <btBulletDynamicsCommon.h>
 
 #include "engine/bullet_convert.hpp"
+#include "engine/bullet_heap.hpp"
 #include "engine/vehicle_plant.hpp"
 #include "engine/vehicle_shape.hpp"
 
@@ -31,7 +32,7 @@ struct BareBulletWorld::Impl {
 };
 
 BareBulletWorld::BareBulletWorld(const WorldDef& def, const std::vector<VehicleDef>& vehicles)
-    : impl_(std::make_unique<Impl>()) {
+    : impl_((bullet_heap::install(), std::make_unique<Impl>())) {  // the World's Bullet allocator
   Impl& m = *impl_;
   m.dt = def.physics_dt_s;
   m.has_ground = def.ground;

@@ -468,15 +468,17 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
   StressSummary& s = summary_;
   const int64_t end_step = std::llround(duration_s_ / world_->dt_s());
   const int64_t steady_step = std::min<int64_t>(end_step, std::llround(1.0 / world_->dt_s()));
+  const int64_t half_step = end_step / 2;
   const double w0 = wall_now_s();
   const double c0 = process_cpu_s();
   const int64_t a0 = allocations_now();
-  int64_t a_steady = -1;
+  int64_t a_steady = -1, a_half = -1;
   double next_progress = config_.progress_interval_s;
   while (world_->step_count() < end_step) {
     world_->step();
     after_step();
     if (world_->step_count() == steady_step) a_steady = allocations_now();
+    if (world_->step_count() == half_step) a_half = allocations_now();
     const double t = world_->time_s();
     if (progress && t >= next_progress - 1e-9) {
       progress(StressProgress{t, duration_s_, wall_now_s() - w0});
@@ -500,6 +502,7 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
   if (a0 >= 0) {
     s.allocations_in_loop = a1 - a0;
     s.allocations_in_steady_state = a_steady >= 0 ? a1 - a_steady : 0;
+    s.allocations_in_second_half = a_half >= 0 ? a1 - a_half : 0;
   }
   // memory
   s.rss_before_MiB = rss_before_MiB_;
@@ -588,7 +591,8 @@ nlohmann::json StressSummary::to_json() const {
         {"rss_per_vehicle_KiB", rss_per_vehicle_KiB},
         {"heap_per_vehicle_KiB", heap_per_vehicle_KiB},
         {"sizeof_bytes", sizeof_per_vehicle}}},
-      {"allocations", {{"in_loop", allocations_in_loop}, {"after_first_second", allocations_in_steady_state}}},
+      {"allocations", {{"in_loop", allocations_in_loop}, {"after_first_second", allocations_in_steady_state},
+                       {"second_half", allocations_in_second_half}}},
       {"counts",
        {{"contacts", contacts},
         {"contacts_vehicle_vehicle", contacts_vehicle_vehicle},

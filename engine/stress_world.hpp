@@ -119,6 +119,9 @@ struct StressSummary {
   // allocations during the stepping loop (-1: no counter installed, see set_alloc_counter)
   int64_t allocations_in_loop = -1;
   int64_t allocations_in_steady_state = -1;  // after the first second of sim time
+  // in the second half of the run: Bullet's allocator (engine/bullet_heap.hpp) recycles the
+  // blocks of pairs that ended, so this is 0 once the largest set of pairs has been seen
+  int64_t allocations_in_second_half = -1;
   // what happened (deterministic)
   int64_t contacts = 0;                 // ContactBegan events (vehicle side)
   int64_t contacts_vehicle_vehicle = 0; // ... with another vehicle (counted on both)

@@ -8,6 +8,7 @@
 #include <variant>
 
 #include "engine/bullet_convert.hpp"
+#include "engine/bullet_heap.hpp"
 #include "engine/prefetch.hpp"
 #include "engine/ring_contact_model.hpp"
 #include "engine/ring_sensor.hpp"
@@ -353,6 +354,7 @@ void World::prefetch_vehicle_deep(const VehicleSlot& s) {
 
 World::World(const WorldDef& def) : def_(def) {
   if (const std::string e = validate_world_def(def); !e.empty()) throw std::invalid_argument(e);
+  bullet_heap::install();  // before the first Bullet object: pair churn recycles its blocks
   impl_ = std::make_unique<Impl>(def.threads);
   worker_profiles_.resize(static_cast<size_t>(impl_->pool.size()));
   btDiscreteDynamicsWorld& w = impl_->world;

@@ -1,8 +1,8 @@
 // World benchmarks: real-time factor of one vehicle, cost per vehicle-step for 1…1000
 // hovering vehicles, next to bare Bullet stepping of the same bodies (same compound shapes,
 // same solver settings, same rotor forces, but no ring model, sensors, stack or truth),
-// and heap allocations per step in steady state (global operator new + Bullet's
-// btAlignedAlloc, counted by hooks installed in this binary only).
+// and heap allocations per step in steady state (global operator new, counted by a hook in
+// this binary only, + the system-heap blocks of Bullet's allocator, engine/bullet_heap.hpp).
 //
 //   build-<you>/bench_world                      # all, then the summary table
 //   build-<you>/bench_world --benchmark_filter=Single
@@ -25,8 +25,8 @@
 #include <time.h>
 
 #include <btBulletDynamicsCommon.h>
-#include <LinearMath/btAlignedAllocator.h>
 
+#include "engine/bullet_heap.hpp"
 #include "engine/vehicle_plant.hpp"
 #include "engine/vehicle_shape.hpp"
 #include "engine/world.hpp"
@@ -36,19 +36,9 @@
 namespace {
 std::atomic<uint64_t> g_allocs{0};
 
-void* bt_alloc(size_t size, int alignment) {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
-  void* p = nullptr;
-  if (posix_memalign(&p, static_cast<size_t>(std::max(alignment, static_cast<int>(sizeof(void*)))), size) != 0) {
-    return nullptr;
-  }
-  return p;
-}
-void bt_free(void* p) { std::free(p); }
-void* bt_alloc_plain(size_t size) {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size);
-}
+// heap allocations so far: operator new below, and the system-heap blocks Bullet's
+// allocator took (engine/bullet_heap.hpp; blocks it recycled are not counted)
+uint64_t heap_allocations() { return g_allocs.load() + phui::bullet_heap::stats().fresh; }
 }  // namespace
 
 // GCC pairs the inlined malloc in operator new with the free in operator delete and warns;
@@ -146,9 +136,9 @@ void run_world(benchmark::State& state, int n, SensorMode sensors, bool record, 
   }
   w.step_for(0.5);  // warm up: pools, pair caches, estimator buffers
   // steady-state allocations over 200 steps
-  const uint64_t a0 = g_allocs.load();
+  const uint64_t a0 = heap_allocations();
   for (int k = 0; k < 200; ++k) w.step();
-  const double allocs_per_step = static_cast<double>(g_allocs.load() - a0) / 200.0;
+  const double allocs_per_step = static_cast<double>(heap_allocations() - a0) / 200.0;
 
   int64_t steps = 0;
   const auto t0 = std::chrono::steady_clock::now();
@@ -261,8 +251,7 @@ BENCHMARK(BM_BareBullet)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Un
 }  // namespace phui
 
 int main(int argc, char** argv) {
-  btAlignedAllocSetCustomAligned(bt_alloc, bt_free);
-  btAlignedAllocSetCustom(bt_alloc_plain, bt_free);
+  phui::bullet_heap::install();  // both worlds (ours and bare) use the same Bullet allocator
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -27,7 +27,6 @@ void* counted_aligned(std::size_t n, std::align_val_t a) {
 
 namespace phui::cli {
 std::uint64_t allocation_count() { return g_allocations.load(std::memory_order_relaxed); }
-void count_allocation() { g_allocations.fetch_add(1, std::memory_order_relaxed); }
 }  // namespace phui::cli
 
 void* operator new(std::size_t n) { return counted_malloc(n); }

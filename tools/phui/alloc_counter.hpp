@@ -7,11 +7,8 @@
 
 namespace phui::cli {
 
-// Calls of any global operator new / new[] (all overloads) plus count_allocation() calls,
-// since start-up, over all threads.
+// Calls of any global operator new / new[] (all overloads) since start-up, over all
+// threads. (Bullet's allocations are counted by engine/bullet_heap.hpp.)
 std::uint64_t allocation_count();
-
-// Counts one allocation made elsewhere (e.g. through Bullet's btAlignedAlloc hook).
-void count_allocation();
 
 }  // namespace phui::cli

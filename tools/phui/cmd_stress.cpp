@@ -10,7 +10,8 @@
 //
 // The world is engine/stress_world.hpp's (grid of hovering, circling and crossing vehicles,
 // avatars pushing at random). Heap allocations are counted by the phui binary's operator
-// new (alloc_counter.cpp; a relaxed atomic increment) and Bullet's btAlignedAlloc hook.
+// new (alloc_counter.cpp; a relaxed atomic increment) and by Bullet's allocator
+// (engine/bullet_heap.hpp: the blocks it had to take from malloc).
 
 #include <cmath>
 #include <cstdio>
@@ -21,8 +22,8 @@
 #include <string>
 
 #include <CLI/CLI.hpp>
-#include <LinearMath/btAlignedAllocator.h>
 
+#include "engine/bullet_heap.hpp"
 #include "engine/scenario.hpp"
 #include "engine/stress_world.hpp"
 #include "tools/phui/alloc_counter.hpp"
@@ -30,12 +31,9 @@
 #include "tools/phui/progress_line.hpp"
 
 namespace {
-// Bullet's allocator, counted with the same counter as operator new (alloc_counter.cpp)
-void* bt_alloc(size_t n) {
-  phui::cli::count_allocation();
-  return std::malloc(n);
-}
-void bt_free(void* p) { std::free(p); }
+// heap allocations so far: operator new (alloc_counter.cpp) and the system-heap blocks
+// Bullet's allocator took (engine/bullet_heap.hpp; blocks it recycled are not counted)
+uint64_t heap_allocations() { return phui::cli::allocation_count() + phui::bullet_heap::stats().fresh; }
 }  // namespace
 
 namespace phui::cli {
@@ -81,8 +79,9 @@ void print_summary(const StressSummary& s) {
   std::printf("  memory: %.1f KiB RSS per vehicle, %.1f KiB heap per vehicle (RSS %.1f -> %.1f MiB)\n",
               s.rss_per_vehicle_KiB, s.heap_per_vehicle_KiB, s.rss_before_MiB, s.rss_after_MiB);
   if (s.allocations_in_loop >= 0)
-    std::printf("  heap allocations while stepping: %lld (after the first second: %lld)\n",
-                static_cast<long long>(s.allocations_in_loop), static_cast<long long>(s.allocations_in_steady_state));
+    std::printf("  heap allocations while stepping: %lld (after the first second: %lld, in the second half: %lld)\n",
+                static_cast<long long>(s.allocations_in_loop), static_cast<long long>(s.allocations_in_steady_state),
+                static_cast<long long>(s.allocations_in_second_half));
   std::printf("  contacts began: %lld (vehicle-vehicle %lld, avatar %lld, ground %lld), button presses %lld, "
               "avatar actions %lld, events %lld (dropped %llu)\n",
               static_cast<long long>(s.contacts), static_cast<long long>(s.contacts_vehicle_vehicle),
@@ -152,9 +151,9 @@ int run(int argc, char** argv) {
     return 2;
   }
 
-  // count allocations (operator new above, and Bullet's allocator) from here on
-  btAlignedAllocSetCustom(bt_alloc, bt_free);
-  set_alloc_counter(allocation_count);
+  // count allocations (operator new, and Bullet's allocator) from here on
+  bullet_heap::install();
+  set_alloc_counter(heap_allocations);
 
   std::optional<Scenario> base;
   if (!scenario_path.empty()) {
