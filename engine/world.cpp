@@ -9,6 +9,8 @@
 
 #include "engine/bullet_convert.hpp"
 #include "engine/bullet_heap.hpp"
+#include "engine/pooled_constraint_solver.hpp"
+#include "engine/pooled_dynamics_world.hpp"
 #include "engine/prefetch.hpp"
 #include "engine/ring_contact_model.hpp"
 #include "engine/ring_sensor.hpp"
@@ -189,12 +191,12 @@ std::string validate_world_def(const WorldDef& d) {
 
 struct World::Impl {
   explicit Impl(int threads) : pool(threads) {}
-  ThreadPool pool;  // per-vehicle PostUpdate work (WorldDef::threads)
+  ThreadPool pool;  // per-vehicle work and Bullet's per-body loops (WorldDef::threads)
   btDefaultCollisionConfiguration config;
   SortedPairDispatcher dispatcher{&config};  // sorted pairs without a per-step allocation
   btDbvtBroadphase broadphase;
-  btSequentialImpulseConstraintSolver solver;
-  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
+  PooledConstraintSolver solver{&pool};  // per-body passes on the pool
+  PooledDynamicsWorld world{&dispatcher, &broadphase, &solver, &config, &pool};  // per-body loops on the pool
   std::unique_ptr<btBoxShape> ground_shape;
   std::unique_ptr<btRigidBody> ground;
   VehicleShapeCache shapes;  // one compound shape per vehicle geometry (vehicle_shape.hpp)

@@ -1,0 +1,200 @@
+#include "engine/pooled_dynamics_world.hpp"
+
+#include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
+
+namespace phui {
+
+PooledDynamicsWorld::PooledDynamicsWorld(btDispatcher* dispatcher, btBroadphaseInterface* broadphase,
+                                         btConstraintSolver* solver, btCollisionConfiguration* config,
+                                         ThreadPool* pool)
+    : btDiscreteDynamicsWorld(dispatcher, broadphase, solver, config), pool_(pool) {}
+
+bool PooledDynamicsWorld::parallel() const { return pool_ && pool_->size() > 1; }
+
+bool PooledDynamicsWorld::ccd_this_step() const {
+  for (int w = 0; w < pool_->size(); ++w)
+    if (ccd_seen_[static_cast<size_t>(w)]) return true;
+  return m_predictiveManifolds.size() > 0;
+}
+
+// ---- per-body stages (Bullet's loop bodies, btDiscreteDynamicsWorld.cpp 3.24) -----------
+
+void PooledDynamicsWorld::kinematic_objects(void* self, int begin, int end, int /*worker*/) {
+  // (objects) => kinematic bodies' velocities from their last motion
+  auto& w = *static_cast<PooledDynamicsWorld*>(self);
+  for (int i = begin; i < end; ++i) {
+    btRigidBody* body = btRigidBody::upcast(w.m_collisionObjects[i]);
+    if (body && body->getActivationState() != ISLAND_SLEEPING && body->isKinematicObject()) {
+      body->saveKinematicState(w.dt_);
+    }
+  }
+}
+
+void PooledDynamicsWorld::gravity_bodies(void* self, int begin, int end, int /*worker*/) {
+  // (bodies) => gravity added to the active ones' forces
+  auto& w = *static_cast<PooledDynamicsWorld*>(self);
+  for (int i = begin; i < end; ++i) {
+    btRigidBody* body = w.m_nonStaticRigidBodies[i];
+    if (body->isActive()) body->applyGravity();
+  }
+}
+
+void PooledDynamicsWorld::predict_bodies(void* self, int begin, int end, int worker) {
+  // (bodies) => damping applied, interpolation transform predicted; notes CCD bodies
+  auto& w = *static_cast<PooledDynamicsWorld*>(self);
+  bool ccd = false;
+  for (int i = begin; i < end; ++i) {
+    btRigidBody* body = w.m_nonStaticRigidBodies[i];
+    ccd = ccd || body->getCcdSquareMotionThreshold() != btScalar(0);
+    if (!body->isStaticOrKinematicObject()) {
+      body->applyDamping(w.dt_);
+      body->predictIntegratedTransform(w.dt_, body->getInterpolationWorldTransform());
+    }
+  }
+  w.ccd_seen_[static_cast<size_t>(worker)] = ccd ? 1 : 0;
+}
+
+void PooledDynamicsWorld::hit_fraction_bodies(void* self, int begin, int end, int /*worker*/) {
+  // (bodies, none with CCD) => what createPredictiveContactsInternal does without CCD
+  auto& w = *static_cast<PooledDynamicsWorld*>(self);
+  if (end > begin) w.createPredictiveContactsInternal(&w.m_nonStaticRigidBodies[begin], end - begin, w.dt_);
+}
+
+void PooledDynamicsWorld::integrate_bodies(void* self, int begin, int end, int /*worker*/) {
+  // (bodies, none with CCD) => transforms advanced by their velocities
+  auto& w = *static_cast<PooledDynamicsWorld*>(self);
+  if (end > begin) w.integrateTransformsInternal(&w.m_nonStaticRigidBodies[begin], end - begin, w.dt_);
+}
+
+void PooledDynamicsWorld::deactivate_bodies(void* self, int begin, int end, int /*worker*/) {
+  // (bodies) => deactivation timers and activation states (Bullet's updateActivationState)
+  auto& w = *static_cast<PooledDynamicsWorld*>(self);
+  for (int i = begin; i < end; ++i) {
+    btRigidBody* body = w.m_nonStaticRigidBodies[i];
+    if (!body) continue;
+    body->updateDeactivation(w.dt_);
+    if (body->wantsSleeping()) {
+      if (body->isStaticOrKinematicObject()) {
+        body->setActivationState(ISLAND_SLEEPING);
+      } else {
+        if (body->getActivationState() == ACTIVE_TAG) body->setActivationState(WANTS_DEACTIVATION);
+        if (body->getActivationState() == ISLAND_SLEEPING) {
+          body->setAngularVelocity(btVector3(0, 0, 0));
+          body->setLinearVelocity(btVector3(0, 0, 0));
+        }
+      }
+    } else if (body->getActivationState() != DISABLE_DEACTIVATION) {
+      body->setActivationState(ACTIVE_TAG);
+    }
+  }
+}
+
+void PooledDynamicsWorld::motion_state_bodies(void* self, int begin, int end, int /*worker*/) {
+  // (bodies) => their motion states told the interpolated transform
+  auto& w = *static_cast<PooledDynamicsWorld*>(self);
+  for (int i = begin; i < end; ++i) {
+    btRigidBody* body = w.m_nonStaticRigidBodies[i];
+    if (body->isActive()) w.synchronizeSingleMotionState(body);
+  }
+}
+
+void PooledDynamicsWorld::clear_force_bodies(void* self, int begin, int end, int /*worker*/) {
+  // (bodies) => force and torque accumulators zeroed
+  auto& w = *static_cast<PooledDynamicsWorld*>(self);
+  for (int i = begin; i < end; ++i) w.m_nonStaticRigidBodies[i]->clearForces();
+}
+
+void PooledDynamicsWorld::aabb_objects(void* self, int begin, int end, int /*worker*/) {
+  // (objects) => their AABBs as btCollisionWorld::updateSingleAabb computes them
+  auto& w = *static_cast<PooledDynamicsWorld*>(self);
+  const btVector3 margin(gContactBreakingThreshold, gContactBreakingThreshold, gContactBreakingThreshold);
+  const bool continuous = w.getDispatchInfo().m_useContinuous;
+  for (int i = begin; i < end; ++i) {
+    btCollisionObject* obj = w.m_collisionObjects[i];
+    ObjectAabb& a = w.aabbs_[i];
+    a.update = w.m_forceUpdateAllAabbs || obj->isActive();
+    if (!a.update) continue;
+    obj->getCollisionShape()->getAabb(obj->getWorldTransform(), a.min, a.max);
+    a.min -= margin;
+    a.max += margin;
+    if (continuous && obj->getInternalType() == btCollisionObject::CO_RIGID_BODY && !obj->isStaticOrKinematicObject()) {
+      btVector3 min2, max2;
+      obj->getCollisionShape()->getAabb(obj->getInterpolationWorldTransform(), min2, max2);
+      min2 -= margin;
+      max2 += margin;
+      a.min.setMin(min2);
+      a.max.setMax(max2);
+    }
+    a.sane = obj->isStaticObject() || (a.max - a.min).length2() < btScalar(1e12);
+    a.proxy = obj->getBroadphaseHandle();
+  }
+}
+
+// ---- the overridden stages ---------------------------------------------------------------
+
+void PooledDynamicsWorld::saveKinematicState(btScalar timeStep) {
+  if (!parallel()) return btDiscreteDynamicsWorld::saveKinematicState(timeStep);
+  dt_ = timeStep;
+  pool_->run(m_collisionObjects.size(), &kinematic_objects, this);
+}
+
+void PooledDynamicsWorld::applyGravity() {
+  if (!parallel()) return btDiscreteDynamicsWorld::applyGravity();
+  pool_->run(n_bodies(), &gravity_bodies, this);
+}
+
+void PooledDynamicsWorld::predictUnconstraintMotion(btScalar timeStep) {
+  if (!parallel()) return btDiscreteDynamicsWorld::predictUnconstraintMotion(timeStep);
+  dt_ = timeStep;
+  ccd_seen_.fill(0);
+  pool_->run(n_bodies(), &predict_bodies, this);
+}
+
+void PooledDynamicsWorld::createPredictiveContacts(btScalar timeStep) {
+  if (!parallel() || ccd_this_step()) return btDiscreteDynamicsWorld::createPredictiveContacts(timeStep);
+  releasePredictiveContacts();
+  dt_ = timeStep;
+  pool_->run(n_bodies(), &hit_fraction_bodies, this);
+}
+
+void PooledDynamicsWorld::integrateTransforms(btScalar timeStep) {
+  if (!parallel() || ccd_this_step()) return btDiscreteDynamicsWorld::integrateTransforms(timeStep);
+  dt_ = timeStep;
+  pool_->run(n_bodies(), &integrate_bodies, this);
+}
+
+void PooledDynamicsWorld::updateActivationState(btScalar timeStep) {
+  if (!parallel()) return btDiscreteDynamicsWorld::updateActivationState(timeStep);
+  dt_ = timeStep;
+  pool_->run(n_bodies(), &deactivate_bodies, this);
+}
+
+void PooledDynamicsWorld::synchronizeMotionStates() {
+  if (!parallel() || m_synchronizeAllMotionStates) return btDiscreteDynamicsWorld::synchronizeMotionStates();
+  pool_->run(n_bodies(), &motion_state_bodies, this);
+}
+
+void PooledDynamicsWorld::clearForces() {
+  if (!parallel()) return btDiscreteDynamicsWorld::clearForces();
+  pool_->run(n_bodies(), &clear_force_bodies, this);
+}
+
+void PooledDynamicsWorld::updateAabbs() {
+  // AABBs in parallel; the broadphase (a shared tree) updated serially, in object order
+  if (!parallel()) return btDiscreteDynamicsWorld::updateAabbs();
+  const int n = m_collisionObjects.size();
+  aabbs_.resize(n);
+  pool_->run(n, &aabb_objects, this);
+  btBroadphaseInterface* bp = m_broadphasePairCache;
+  for (int i = 0; i < n; ++i) {
+    const ObjectAabb& a = aabbs_[i];
+    if (!a.update) continue;
+    if (a.sane) {
+      bp->setAabb(a.proxy, a.min, a.max, m_dispatcher1);
+    } else {
+      m_collisionObjects[i]->setActivationState(DISABLE_SIMULATION);  // Bullet: "overflow in AABB"
+    }
+  }
+}
+
+}  // namespace phui

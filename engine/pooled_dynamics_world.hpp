@@ -1,0 +1,77 @@
+#pragma once
+// PooledDynamicsWorld: Bullet's btDiscreteDynamicsWorld with its per-body loops run on the
+// World's ThreadPool.
+//   (bodies, forces) => one Bullet step, as btDiscreteDynamicsWorld computes it
+// Which loops: saving kinematic state, gravity, damping and the predicted transforms,
+// hit fractions (createPredictiveContacts without CCD), AABBs (computed in parallel, handed
+// to the broadphase in object order), integration of the transforms, deactivation,
+// motion states and clearing the forces. Each touches one body and nothing shared, so the
+// result is bit-identical to Bullet's serial loops for any number of threads.
+// Serial as in Bullet: the broadphase update, the narrowphase, islands and the constraint
+// solver.
+// Why: Debian's Bullet is built without BT_THREADSAFE, so btDiscreteDynamicsWorldMt and
+// its task scheduler are not available. The pool's static partition of the bodies is the
+// same as that of the World's per-vehicle work (body i of the non-static bodies is vehicle
+// i when the vehicles were added first), so a vehicle's body stays in the cache of the core
+// that computes the vehicle's sensors and stack; with Bullet's serial loops every body moved
+// between the two cores twice per step.
+// Requires: no body uses CCD (ccd motion threshold 0, the World's bodies) — the parallel
+// integration would otherwise run convex sweeps and add predictive manifolds concurrently;
+// with a CCD body or predictive manifolds the loops run serially (Bullet's own code).
+// Thread-safety: as btDiscreteDynamicsWorld (one thread steps it); the pool must not be in
+// use by anyone else during stepSimulation.
+#include <btBulletDynamicsCommon.h>
+
+#include <array>
+#include <cstdint>
+
+#include "engine/thread_pool.hpp"
+
+namespace phui {
+
+class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
+ public:
+  PooledDynamicsWorld(btDispatcher* dispatcher, btBroadphaseInterface* broadphase, btConstraintSolver* solver,
+                      btCollisionConfiguration* config, ThreadPool* pool);
+
+ protected:
+  void saveKinematicState(btScalar timeStep) override;
+  void applyGravity() override;
+  void predictUnconstraintMotion(btScalar timeStep) override;
+  void createPredictiveContacts(btScalar timeStep) override;
+  void integrateTransforms(btScalar timeStep) override;
+  void updateActivationState(btScalar timeStep) override;
+  void synchronizeMotionStates() override;
+  void clearForces() override;
+  void updateAabbs() override;
+
+ private:
+  // (ctx = this, bodies [begin, end)) => the stage on them; the pool's task signature
+  static void predict_bodies(void* self, int begin, int end, int worker);
+  static void hit_fraction_bodies(void* self, int begin, int end, int worker);
+  static void integrate_bodies(void* self, int begin, int end, int worker);
+  static void deactivate_bodies(void* self, int begin, int end, int worker);
+  static void gravity_bodies(void* self, int begin, int end, int worker);
+  static void clear_force_bodies(void* self, int begin, int end, int worker);
+  static void motion_state_bodies(void* self, int begin, int end, int worker);
+  static void kinematic_objects(void* self, int begin, int end, int worker);
+  static void aabb_objects(void* self, int begin, int end, int worker);
+
+  bool parallel() const;       // more than one worker
+  bool ccd_this_step() const;  // a body with CCD seen by predict_bodies, or predictive manifolds
+  int n_bodies() const { return m_nonStaticRigidBodies.size(); }
+
+  struct ObjectAabb {
+    btVector3 min, max;
+    bool update = false;  // active (or all AABBs forced): hand it to the broadphase
+    bool sane = true;     // static, or extent² < 1e12 (Bullet's check)
+    btBroadphaseProxy* proxy = nullptr;
+  };
+
+  ThreadPool* pool_;
+  btScalar dt_ = 0;  // the timestep of the stage being run
+  btAlignedObjectArray<ObjectAabb> aabbs_;  // per collision object, kept between steps
+  std::array<uint8_t, ThreadPool::kMaxThreads> ccd_seen_{};  // per worker, this step
+};
+
+}  // namespace phui

@@ -1,0 +1,147 @@
+// Bullet's step with its per-body loops on the pool (engine/pooled_dynamics_world.hpp,
+// engine/pooled_constraint_solver.hpp) is Bullet's step, bit for bit.
+//  - A pile of boxes and spheres dropped on the ground (contacts, friction, stacking), a
+//    kinematic paddle sweeping through it, bodies with damping and the implicit gyroscopic
+//    term, deactivation enabled so that resting bodies fall asleep: stepped by Bullet's own
+//    btDiscreteDynamicsWorld and btSequentialImpulseConstraintSolver, and by the pooled pair
+//    with 2 and 3 threads. Every transform, velocity and activation state is equal to the
+//    last bit after every step.
+//  - The same with a CCD body (the pooled integration then runs Bullet's serial code).
+//  - The scene must really contain contacts and a body that fell asleep, or those paths
+//    would not be compared.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <memory>
+#include <vector>
+
+#include <btBulletDynamicsCommon.h>
+
+#include "engine/pooled_constraint_solver.hpp"
+#include "engine/pooled_dynamics_world.hpp"
+#include "engine/thread_pool.hpp"
+
+namespace phui {
+namespace {
+
+struct Scene {
+  btDefaultCollisionConfiguration config;
+  btCollisionDispatcher dispatcher{&config};
+  btDbvtBroadphase broadphase;
+  std::unique_ptr<ThreadPool> pool;
+  std::unique_ptr<btSequentialImpulseConstraintSolver> solver;
+  std::unique_ptr<btDiscreteDynamicsWorld> world;
+  btBoxShape ground_shape{btVector3(20, 20, 0.5)};
+  btBoxShape box_shape{btVector3(0.2, 0.15, 0.1)};
+  btSphereShape sphere_shape{0.12};
+  btBoxShape paddle_shape{btVector3(0.05, 1.0, 0.3)};
+  std::vector<std::unique_ptr<btRigidBody>> bodies;
+  btRigidBody* paddle = nullptr;
+  int steps = 0;
+
+  // threads == 0: Bullet's own world and solver; else the pooled ones on that many threads
+  Scene(int threads, bool ccd) {
+    if (threads == 0) {
+      solver = std::make_unique<btSequentialImpulseConstraintSolver>();
+      world = std::make_unique<btDiscreteDynamicsWorld>(&dispatcher, &broadphase, solver.get(), &config);
+    } else {
+      pool = std::make_unique<ThreadPool>(threads);
+      solver = std::make_unique<PooledConstraintSolver>(pool.get());
+      world = std::make_unique<PooledDynamicsWorld>(&dispatcher, &broadphase, solver.get(), &config, pool.get());
+    }
+    world->setGravity(btVector3(0, 0, -9.81));
+    world->getDispatchInfo().m_deterministicOverlappingPairs = true;
+    add(0.0, &ground_shape, btVector3(0, 0, -0.5));
+    for (int i = 0; i < 40; ++i) {  // a loose pile: 5 x 4 columns, two layers
+      const btVector3 p(0.45 * (i % 5) - 0.9, 0.4 * ((i / 5) % 4) - 0.6, 0.3 + 0.35 * (i / 20) + 0.01 * i);
+      btRigidBody* b = add(i % 3 == 0 ? 0.3 : 0.5, i % 3 == 0 ? static_cast<btCollisionShape*>(&sphere_shape)
+                                                               : static_cast<btCollisionShape*>(&box_shape),
+                           p);
+      b->setAngularVelocity(btVector3(0.3 * (i % 4), -0.2 * (i % 3), 0.5));
+      if (i % 4 == 1) b->setDamping(0.2, 0.3);
+      if (i % 5 == 2) b->setFlags(b->getFlags() | BT_ENABLE_GYROSCOPIC_FORCE_IMPLICIT_WORLD);
+      if (ccd && i % 7 == 3) {
+        b->setCcdMotionThreshold(1e-7);
+        b->setCcdSweptSphereRadius(0.05);
+      }
+    }
+    paddle = add(0.0, &paddle_shape, btVector3(-3.0, 0, 0.3));
+    paddle->setCollisionFlags(paddle->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
+    paddle->setActivationState(DISABLE_DEACTIVATION);
+  }
+  ~Scene() {
+    for (auto& b : bodies) world->removeRigidBody(b.get());
+  }
+
+  btRigidBody* add(double mass, btCollisionShape* shape, const btVector3& p) {
+    btVector3 inertia(0, 0, 0);
+    if (mass > 0) shape->calculateLocalInertia(mass, inertia);
+    btRigidBody::btRigidBodyConstructionInfo ci(mass, nullptr, shape, inertia);
+    ci.m_startWorldTransform.setIdentity();
+    ci.m_startWorldTransform.setOrigin(p);
+    ci.m_friction = 0.6;
+    bodies.push_back(std::make_unique<btRigidBody>(ci));
+    world->addRigidBody(bodies.back().get());
+    return bodies.back().get();
+  }
+
+  void step() {
+    // the paddle sweeps through the pile from t = 0.3 s to 0.7 s, then stops
+    const double t = 0.001 * steps;
+    btTransform T = paddle->getWorldTransform();
+    const double x = t < 0.3 ? -3.0 : t < 0.7 ? -3.0 + 10.0 * (t - 0.3) : 1.0;
+    T.setOrigin(btVector3(x, 0, 0.3));
+    paddle->setWorldTransform(T);  // a kinematic body: Bullet derives its velocity
+    world->stepSimulation(0.001, 0);
+    ++steps;
+  }
+};
+
+// every body's transform, velocities and activation state, as raw bytes
+std::vector<unsigned char> state_of(const Scene& s) {
+  std::vector<unsigned char> out;
+  auto put = [&](const void* p, size_t n) {
+    const auto* c = static_cast<const unsigned char*>(p);
+    out.insert(out.end(), c, c + n);
+  };
+  for (const auto& b : s.bodies) {
+    const btTransform& T = b->getWorldTransform();
+    put(&T.getOrigin(), sizeof(btVector3));
+    for (int r = 0; r < 3; ++r) put(&T.getBasis()[r], sizeof(btVector3));
+    put(&b->getLinearVelocity(), sizeof(btVector3));
+    put(&b->getAngularVelocity(), sizeof(btVector3));
+    const int a = b->getActivationState();
+    put(&a, sizeof a);
+  }
+  return out;
+}
+
+void expect_same_as_bullet(bool ccd) {
+  // 2 threads over the whole run (3 s: the pile settles and sleeps); 3 threads (more
+  // workers than this machine's cores: uneven partitions, slow) over the landing and the
+  // start of the sweep
+  Scene ref(0, ccd);
+  Scene two(2, ccd), three(3, ccd);
+  int max_manifolds = 0, sleeping = 0;
+  for (int k = 0; k < 3000; ++k) {
+    ref.step();
+    const std::vector<unsigned char> want = state_of(ref);
+    two.step();
+    ASSERT_EQ(state_of(two), want) << "2 threads, step " << k;
+    if (k < 400) {
+      three.step();
+      ASSERT_EQ(state_of(three), want) << "3 threads, step " << k;
+    }
+    max_manifolds = std::max(max_manifolds, ref.dispatcher.getNumManifolds());
+  }
+  for (const auto& b : ref.bodies) sleeping += b->getActivationState() == ISLAND_SLEEPING ? 1 : 0;
+  EXPECT_GT(max_manifolds, 20);  // the pile touched the ground and itself
+  EXPECT_GT(sleeping, 0);        // and came to rest (deactivation compared too)
+}
+
+TEST(PooledBullet, StepIsBulletsStepBitForBit) { expect_same_as_bullet(false); }
+
+TEST(PooledBullet, StepIsBulletsStepBitForBitWithACcdBody) { expect_same_as_bullet(true); }
+
+}  // namespace
+}  // namespace phui
