@@ -138,11 +138,12 @@ void RunRecorder::on_tick(const World& world) {
     const bool fresh = s.control_tick || s.control == VehicleControl::Manual;
     if (!fresh || t < v->next_s - eps) continue;
     line_.clear();
-    for (size_t i = 0; i < v->signals.size(); ++i) {
-      if (i) line_ += ',';
-      append_number(line_, v->signals[i](s));
-    }
-    line_ += '\n';
+    for_each_telemetry_value(v->signals, s, [this](double x) {
+      append_number(line_, x);
+      line_ += ',';
+    });
+    if (line_.empty()) line_ += '\n';
+    else line_.back() = '\n';  // the last separator ends the row
     if (std::fwrite(line_.data(), 1, line_.size(), v->f) != line_.size()) set_error(v->name + ": write failed");
     ++rows_;
     // next instant strictly after now (k / rate, no accumulated rounding)

@@ -108,15 +108,14 @@ void ScenarioRunner::after_step() {
   for (HashTrack& h : hash_tracks_) {
     const VehicleSnapshot* s = w.find_vehicle(h.id);
     if (!s || !s->control_tick || t < h.next_s - 1e-9) continue;
-    for (const TelemetrySignal& sig : h.signals) {
-      const double x = sig(*s);
+    for_each_telemetry_value(h.signals, *s, [this](double x) {
       unsigned char bytes[sizeof(double)];
       std::memcpy(bytes, &x, sizeof x);
       for (const unsigned char b : bytes) {
         hash_ ^= b;
         hash_ *= 0x100000001B3ull;
       }
-    }
+    });
     while (h.next_s <= t + 1e-9) h.next_s = static_cast<double>(++h.k) * period;
   }
 }

@@ -74,6 +74,14 @@ template <class T>
 inline void fnv_value(uint64_t& h, const T& x) {
   fnv(h, &x, sizeof x);
 }
+// FNV-1a step over one double taken as a 64-bit word (8x fewer dependent multiplies than
+// byte-wise: a telemetry row is ~150 values, hashed 100 times a second per vehicle)
+inline void fnv_word(uint64_t& h, double x) {
+  uint64_t w;
+  std::memcpy(&w, &x, sizeof w);
+  h ^= w;
+  h *= 0x100000001B3ull;
+}
 
 // ---- layout ---------------------------------------------------------------------------
 
@@ -316,6 +324,8 @@ struct StressRunner::Track {
   double next_s = 0.0;
   VehicleFailure failure;
   bool failed = false;
+  int64_t control_ticks = 0;
+  uint64_t hash = 0xCBF29CE484222325ull;  // FNV-1a over its telemetry rows
 };
 
 StressRunner::StressRunner() = default;
@@ -370,8 +380,13 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
     }
     tr.signals = &table;
     tr.failure.vehicle = v.def.name;
+    const size_t slot = static_cast<size_t>(id.value().index);
+    if (track_of_slot_.size() <= slot) track_of_slot_.resize(slot + 1, -1);
+    track_of_slot_[slot] = static_cast<int>(tracks_.size());
     tracks_.push_back(std::move(tr));
   }
+  // the telemetry stage runs per vehicle on the World's pool, right after each vehicle's step
+  world_->set_vehicle_observer(&StressRunner::observe, this);
   if (std::string e = add_scenario_avatars(*world_, sc.avatars); !e.empty()) return e;
 
   StressSummary& s = summary_;
@@ -386,8 +401,8 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
 }
 
 void StressRunner::after_step() {
-  // (World after a step) => events counted and hashed, telemetry rows hashed, failures
-  const World& w = *world_;
+  // (World after a step) => events counted and hashed (the telemetry rows and failures are
+  // counted per vehicle during the step: observe)
   events_.clear();
   world_->drain_events(events_);
   for (const WorldEvent& e : events_) {
@@ -419,49 +434,41 @@ void StressRunner::after_step() {
     }
   }
 
-  // telemetry stage: the rows a recorder at telemetry_rate_Hz would write, hashed
-  const auto c0 = std::chrono::steady_clock::now();
-  const double t = w.time_s();
-  const double period = 1.0 / config_.telemetry_rate_Hz;
-  for (size_t ti = 0; ti < tracks_.size(); ++ti) {
-    Track& tr = tracks_[ti];
-    if (ti + 1 < tracks_.size()) {  // cache hints for the next vehicle (engine/prefetch.hpp)
-      const VehicleSnapshot* nx = tracks_[ti + 1].snap;
-      prefetch(&nx->p_W_m, sizeof(Vec3) * 2 + sizeof(Mat3));
-      prefetch(&nx->control_tick);
-      prefetch(&nx->telemetry.flags);
-      prefetch(&nx->telemetry.residual, sizeof(Vec6));
-      prefetch(&nx->command.thrust_N);
-    }
-    const VehicleSnapshot* s = tr.snap;
-    if (!s->control_tick) continue;
-    ++summary_.control_ticks;
-    // failures (every control tick)
-    const uint32_t f = s->telemetry.flags;
-    const bool non_finite = !s->p_W_m.allFinite() || !s->v_W_mps.allFinite() || !s->R_WB.allFinite() ||
-                            !std::isfinite(s->command.thrust_N) || !s->telemetry.residual.allFinite();
-    VehicleFailure& vf = tr.failure;
-    // a failure: NaN, bad measurement, split fallback, mixer saturation (tilt limits and
-    // pose dropouts are counted alongside but are not failures on their own)
-    const bool any = non_finite || (f & (kFlagBadMeasurement | kFlagSplitFallback | kFlagMixerSaturated));
-    if (any && !tr.failed) {
-      vf.first_t_s = t;
-      tr.failed = true;
-    }
-    vf.non_finite += non_finite;
-    vf.bad_measurement += (f & kFlagBadMeasurement) != 0;
-    vf.split_fallback += (f & kFlagSplitFallback) != 0;
-    vf.mixer_saturated += (f & kFlagMixerSaturated) != 0;
-    vf.tilt_limited += (f & kFlagTiltLimited) != 0;
-    vf.pose_invalid += (f & kFlagPoseInvalid) != 0;
-    if (t < tr.next_s - 1e-9) continue;
-    for (const TelemetrySignal& sig : *tr.signals) {
-      const double x = sig(*s);
-      fnv_value(hash_, x);
-    }
-    while (tr.next_s <= t + 1e-9) tr.next_s = static_cast<double>(++tr.k) * period;
+}
+
+void StressRunner::observe(void* ctx, VehicleId id, const VehicleSnapshot& s) {
+  // (a vehicle's snapshot after its step, on the World's pool) => its failures counted and
+  // the row a recorder at telemetry_rate_Hz would write hashed into its own track
+  StressRunner& r = *static_cast<StressRunner*>(ctx);
+  if (id.index < 0 || id.index >= static_cast<int>(r.track_of_slot_.size())) return;
+  const int ti = r.track_of_slot_[static_cast<size_t>(id.index)];
+  if (ti < 0) return;
+  Track& tr = r.tracks_[static_cast<size_t>(ti)];
+  if (!s.control_tick) return;
+  ++tr.control_ticks;
+  const double t = s.t_s;
+  // failures (every control tick)
+  const uint32_t f = s.telemetry.flags;
+  const bool non_finite = !s.p_W_m.allFinite() || !s.v_W_mps.allFinite() || !s.R_WB.allFinite() ||
+                          !std::isfinite(s.command.thrust_N) || !s.telemetry.residual.allFinite();
+  VehicleFailure& vf = tr.failure;
+  // a failure: NaN, bad measurement, split fallback, mixer saturation (tilt limits and
+  // pose dropouts are counted alongside but are not failures on their own)
+  const bool any = non_finite || (f & (kFlagBadMeasurement | kFlagSplitFallback | kFlagMixerSaturated));
+  if (any && !tr.failed) {
+    vf.first_t_s = t;
+    tr.failed = true;
   }
-  telemetry_ns_ += std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - c0).count();
+  vf.non_finite += non_finite;
+  vf.bad_measurement += (f & kFlagBadMeasurement) != 0;
+  vf.split_fallback += (f & kFlagSplitFallback) != 0;
+  vf.mixer_saturated += (f & kFlagMixerSaturated) != 0;
+  vf.tilt_limited += (f & kFlagTiltLimited) != 0;
+  vf.pose_invalid += (f & kFlagPoseInvalid) != 0;
+  if (t < tr.next_s - 1e-9) return;
+  for_each_telemetry_value(*tr.signals, s, [&tr](double x) { fnv_word(tr.hash, x); });
+  const double period = 1.0 / r.config_.telemetry_rate_Hz;
+  while (tr.next_s <= t + 1e-9) tr.next_s = static_cast<double>(++tr.k) * period;
 }
 
 const StressSummary& StressRunner::run(const std::function<void(const StressProgress&)>& progress) {
@@ -498,7 +505,6 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
   s.us_per_vehicle_step = vsteps > 0 ? 1e6 * s.wall_s / vsteps : 0.0;
   s.cpu_us_per_vehicle_step = vsteps > 0 ? 1e6 * s.cpu_s / vsteps : 0.0;
   s.profile = world_->profile();
-  s.telemetry_s = 1e-9 * static_cast<double>(telemetry_ns_);
   if (a0 >= 0) {
     s.allocations_in_loop = a1 - a0;
     s.allocations_in_steady_state = a_steady >= 0 ? a1 - a_steady : 0;
@@ -527,10 +533,16 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
       {"collision shapes (one shared compound per geometry: its size / N)",
        s.vehicles > 0 ? shapes / static_cast<size_t>(s.vehicles) : shapes},
   };
-  for (Track& tr : tracks_)
+  // the telemetry hash: the events' hash, then each vehicle's rows in slot order
+  uint64_t h = hash_;
+  s.control_ticks = 0;
+  for (Track& tr : tracks_) {
     if (tr.failed) s.failures.push_back(tr.failure);
+    s.control_ticks += tr.control_ticks;
+    fnv_value(h, tr.hash);
+  }
   s.events_dropped = world_->events_dropped();
-  s.telemetry_hash = hash_;
+  s.telemetry_hash = h;
   s.world_hash = world_->state_hash();
   return s;
 }
@@ -552,7 +564,6 @@ nlohmann::json StressSummary::to_json() const {
   json stack_stages = json::object();
   for (int k = 0; k < StackStageTimes::kCount; ++k) stack_stages[stack_stage_name(k)] = stage_row(profile.estimate_stack_s(k));
   stages["stack_stages"] = stack_stages;
-  stages["telemetry"] = stage_row(telemetry_s);
   json fails = json::array();
   for (const VehicleFailure& f : failures) {
     fails.push_back({{"vehicle", f.vehicle},

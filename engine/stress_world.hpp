@@ -32,11 +32,13 @@
 // solver) and its first vehicle (params, sensors, plant options) and first avatar (if any)
 // are the templates; its own vehicles, avatars and expectations are not used.
 //
-// Determinism: the summary's telemetry_hash is FNV-1a over every deterministic telemetry
-// signal (telemetry_signals.hpp, wall-clock columns excluded) of every vehicle at every
-// telemetry tick, plus every World event (kind, step, vehicle, avatar, sensor, state,
-// partner); equal hashes for different thread counts mean identical runs. Wall-clock
-// numbers (speed, stage times) are never hashed.
+// Determinism: the summary's telemetry_hash is FNV-1a over every World event (kind, step,
+// vehicle, avatar, sensor, state, partner), then over each vehicle's own FNV-1a (one
+// 64-bit word per value) of every deterministic telemetry signal (telemetry_signals.hpp, wall-clock columns excluded) at
+// every telemetry tick, in slot order; equal hashes for different thread counts mean
+// identical runs. The rows are read and hashed per vehicle on the World's pool, right
+// after the vehicle's step (World::set_vehicle_observer), like a recorder per vehicle
+// would. Wall-clock numbers (speed, stage times) are never hashed.
 // Not thread-safe (one runner per thread); the World's own pool does the parallel work.
 #include <cstdint>
 #include <functional>
@@ -110,7 +112,6 @@ struct StressSummary {
   double load_average_1min = -1.0;      // /proc/loadavg when the loop ended (-1: unknown)
   // time per stage (estimated from the sampled steps; see world_profile.hpp)
   WorldProfile profile;
-  double telemetry_s = 0.0;             // the runner's telemetry pass (every tick, measured)
   // memory
   double rss_before_MiB = 0.0, rss_after_MiB = 0.0;
   double rss_per_vehicle_KiB = 0.0;     // (RSS at the end − RSS of the empty world) / N
@@ -165,6 +166,8 @@ class StressRunner {
   StressRunner();
   std::string setup(const Scenario& scenario, const StressConfig& c);
   void after_step();
+  // World::VehicleObserver: one vehicle's telemetry row and failures, on the World's pool
+  static void observe(void* ctx, VehicleId id, const VehicleSnapshot& snapshot);
 
   StressConfig config_;
   double duration_s_ = 0.0;
@@ -172,10 +175,10 @@ class StressRunner {
   std::vector<VehicleId> ids_;
   struct Track;  // per vehicle: telemetry signals, next tick, failures
   std::vector<Track> tracks_;
+  std::vector<int> track_of_slot_;  // World slot index -> index into tracks_ (-1: none)
   std::vector<std::vector<TelemetrySignal>> signal_tables_;  // [n_sensors] (see setup)
   std::vector<WorldEvent> events_;
   uint64_t hash_ = 0xCBF29CE484222325ull;
-  int64_t telemetry_ns_ = 0;
   StressSummary summary_;
   double rss_before_MiB_ = 0.0;
   double heap_before_B_ = 0.0;

@@ -38,6 +38,26 @@ struct TelemetrySignal {
   }
 };
 
+// (signals, snapshot) => f(value) for every signal in order: the same numbers as
+// signals[i](s), but each vector getter is called once for its consecutive components
+// (x, y, z, norm), not once per component.
+template <class F>
+void for_each_telemetry_value(const std::vector<TelemetrySignal>& signals, const VehicleSnapshot& s, F&& f) {
+  Vec3 (*last)(const VehicleSnapshot&) = nullptr;
+  Vec3 v = Vec3::Zero();
+  for (const TelemetrySignal& sig : signals) {
+    if (!sig.vector) {
+      f(sig.scalar(s, sig.arg));
+      continue;
+    }
+    if (sig.vector != last) {
+      v = sig.vector(s);
+      last = sig.vector;
+    }
+    f(sig.arg < 3 ? v[sig.arg] : v.norm());
+  }
+}
+
 // Every signal of a vehicle with `n_sensors` ring sensors, in CSV column order.
 std::vector<TelemetrySignal> telemetry_signals(int n_sensors);
 

@@ -978,6 +978,11 @@ void World::step() {
   profile_step_ = false;
 }
 
+void World::set_vehicle_observer(VehicleObserver fn, void* ctx) {
+  observer_ = fn;
+  observer_ctx_ = fn ? ctx : nullptr;
+}
+
 void World::set_profiling(int sample_every) {
   profile_every_ = std::max(0, sample_every);
   profile_ = WorldProfile{};
@@ -1385,7 +1390,13 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
     if (vi + 2 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true);
     if (vi + 1 < end) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)]);
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
-    if (s.alive) w.post_update_vehicle(s, t, prof);
+    if (!s.alive) continue;
+    w.post_update_vehicle(s, t, prof);
+    if (w.observer_) {
+      const Clock::time_point t0 = prof ? Clock::now() : Clock::time_point{};
+      w.observer_(w.observer_ctx_, s.snap.id, s.snap);
+      if (prof) prof->ns[static_cast<int>(WorldStage::Observer)] += ns_between(t0, Clock::now());
+    }
   }
 }
 

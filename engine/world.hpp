@@ -234,6 +234,17 @@ class World {
   std::string set_manual_rotor_speeds(VehicleId id, const std::array<double, kNumRotors>& omega_radps,
                                       bool motors_enabled = true);
 
+  // ---- per-vehicle observer ----
+  // (ctx, vehicle, its snapshot) called on the World's thread pool for every live vehicle
+  // right after the vehicle's part of the step (its snapshot is final for the step and
+  // still in that worker's cache): concurrently for different vehicles, in slot order
+  // within a worker, and on the same worker for the same vehicle every step. It must
+  // touch only what belongs to that vehicle (a per-vehicle record of the caller's), must
+  // not call the World and must not throw. For reading telemetry of many vehicles without a
+  // serial pass over all snapshots after the step. nullptr: none (the default).
+  using VehicleObserver = void (*)(void* ctx, VehicleId id, const VehicleSnapshot& snapshot);
+  void set_vehicle_observer(VehicleObserver fn, void* ctx);
+
   // ---- stepping ----
   void step();                        // one physics step
   void step_for(double seconds);      // round(seconds / dt) steps (none if <= 0 or not finite)
@@ -312,6 +323,8 @@ class World {
   int64_t steps_ = 0;
   int n_vehicles_ = 0;
   int n_avatars_ = 0;
+  VehicleObserver observer_ = nullptr;  // set_vehicle_observer
+  void* observer_ctx_ = nullptr;
   // profiling (set_profiling)
   int profile_every_ = 0;
   bool profile_step_ = false;   // the current step is timed

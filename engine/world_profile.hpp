@@ -32,6 +32,7 @@ enum class WorldStage : int {
   Sensors,    // IMU and motion capture samples
   Estimator,  // state estimator updates and the estimate for the stack
   Stack,      // Stack::step (the stack stages below) and the telemetry copy
+  Observer,   // World::set_vehicle_observer's callback (e.g. a stress run's telemetry rows)
   kCount
 };
 
@@ -49,6 +50,7 @@ inline const char* to_string(WorldStage s) {
     case WorldStage::Sensors: return "sensors";
     case WorldStage::Estimator: return "estimator";
     case WorldStage::Stack: return "stack";
+    case WorldStage::Observer: return "observer";
     case WorldStage::kCount: break;
   }
   return "unknown";

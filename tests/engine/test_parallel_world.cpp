@@ -11,6 +11,8 @@
 //  - More ring contacts in one step than the per-vehicle buffer holds (a vehicle with a thin
 //    body resting flat on its ring): the overflow path is exercised; the ring carries the
 //    weight vertically, which the buttons (in-plane supports) do not feel.
+//  - The per-vehicle observer sees every vehicle once per step, with that step's final
+//    snapshot, and stops when unset.
 //  - Profiling (sampled stage timing) changes no output; its deterministic counters match.
 #include <gtest/gtest.h>
 
@@ -120,6 +122,46 @@ TEST(ParallelWorld, TelemetryIdenticalFor1To3Threads) {
     EXPECT_EQ(many.contacts, one.contacts);
     EXPECT_EQ(many.button_presses, one.button_presses);
   }
+}
+
+// the observer's per-vehicle record (one vehicle per entry: written by one worker only)
+struct Observed {
+  int calls = 0;
+  double last_t_s = -1.0;
+  Vec3 last_p_W_m = Vec3::Zero();
+  uint32_t generation = 0;
+};
+
+void record(void* ctx, VehicleId id, const VehicleSnapshot& s) {
+  Observed& o = (*static_cast<std::vector<Observed>*>(ctx))[static_cast<size_t>(id.index)];
+  ++o.calls;
+  o.last_t_s = s.t_s;
+  o.last_p_W_m = s.p_W_m;
+  o.generation = id.generation;
+}
+
+TEST(ParallelWorld, VehicleObserverSeesEveryVehicleOncePerStepWithItsFinalSnapshot) {
+  const Scenario sc = make_stress_scenario(crowded(2)).value();
+  WorldDef wd = sc.world;
+  wd.threads = 2;
+  World w(wd);
+  std::vector<VehicleId> ids;
+  for (const ScenarioVehicle& v : sc.vehicles) ids.push_back(w.add_vehicle(v.def).value());
+  std::vector<Observed> seen(ids.size());
+  w.set_vehicle_observer(&record, &seen);
+  for (int k = 0; k < 100; ++k) {
+    w.step();
+    for (size_t i = 0; i < ids.size(); ++i) {
+      const Observed& o = seen[static_cast<size_t>(ids[i].index)];
+      ASSERT_EQ(o.calls, k + 1) << i;
+      ASSERT_EQ(o.last_t_s, w.time_s()) << i;  // this step's snapshot, not the last one's
+      ASSERT_EQ(o.last_p_W_m, w.vehicle(ids[i]).p_W_m) << i;
+      ASSERT_EQ(o.generation, ids[i].generation) << i;
+    }
+  }
+  w.set_vehicle_observer(nullptr, &seen);
+  w.step();
+  EXPECT_EQ(seen[0].calls, 100);
 }
 
 TEST(ParallelWorld, ProfilingChangesNoOutput) {

@@ -65,13 +65,13 @@ void print_summary(const StressSummary& s) {
       if (st == WorldStage::Sensors) name = "  sensors (IMU, mocap)";
       if (st == WorldStage::Estimator) name = "  state estimator";
       if (st == WorldStage::Stack) name = "  stack (+ telemetry copy)";
+      if (st == WorldStage::Observer) name = "  telemetry rows (read + hashed)";
       row(name, s.profile.estimate_s(st));
       if (st == WorldStage::Stack) {
         for (int j = 0; j < StackStageTimes::kCount; ++j)
           row(std::string("    ") + stack_stage_name(j), s.profile.estimate_stack_s(j));
       }
     }
-    row("telemetry (rows read + hashed)", s.telemetry_s);
     std::printf("  (per-vehicle stages are summed over %d worker%s; timed on %lld of %lld steps)\n\n", s.threads,
                 s.threads == 1 ? "" : "s", static_cast<long long>(s.profile.sampled_steps),
                 static_cast<long long>(s.profile.steps));
