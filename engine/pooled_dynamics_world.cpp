@@ -40,30 +40,37 @@ void PooledDynamicsWorld::gravity_bodies(void* self, int begin, int end, int /*w
 }
 
 void PooledDynamicsWorld::predict_bodies(void* self, int begin, int end, int worker) {
-  // (bodies) => damping applied, interpolation transform predicted; notes CCD bodies
+  // (bodies) => gravity added (when applyGravity was deferred to here), damping applied,
+  // interpolation transform predicted, hit fraction reset (createPredictiveContacts of a
+  // body without CCD); CCD bodies are noted and left to createPredictiveContacts
   auto& w = *static_cast<PooledDynamicsWorld*>(self);
+  const bool gravity = w.gravity_pending_;
   bool ccd = false;
   for (int i = begin; i < end; ++i) {
     btRigidBody* body = w.m_nonStaticRigidBodies[i];
-    ccd = ccd || body->getCcdSquareMotionThreshold() != btScalar(0);
+    if (gravity && body->isActive()) body->applyGravity();
     if (!body->isStaticOrKinematicObject()) {
       body->applyDamping(w.dt_);
       body->predictIntegratedTransform(w.dt_, body->getInterpolationWorldTransform());
+    }
+    if (body->getCcdSquareMotionThreshold() != btScalar(0)) {
+      ccd = true;
+    } else {
+      w.createPredictiveContactsInternal(&w.m_nonStaticRigidBodies[i], 1, w.dt_);
     }
   }
   w.ccd_seen_[static_cast<size_t>(worker)] = ccd ? 1 : 0;
 }
 
-void PooledDynamicsWorld::hit_fraction_bodies(void* self, int begin, int end, int /*worker*/) {
-  // (bodies, none with CCD) => what createPredictiveContactsInternal does without CCD
-  auto& w = *static_cast<PooledDynamicsWorld*>(self);
-  if (end > begin) w.createPredictiveContactsInternal(&w.m_nonStaticRigidBodies[begin], end - begin, w.dt_);
-}
-
-void PooledDynamicsWorld::integrate_bodies(void* self, int begin, int end, int /*worker*/) {
-  // (bodies, none with CCD) => transforms advanced by their velocities
+void PooledDynamicsWorld::integrate_bodies(void* self, int begin, int end, int worker) {
+  // (bodies, none with CCD) => transforms advanced by their velocities; with the fused
+  // tail also deactivation, motion state and cleared forces (in Bullet's order per body)
   auto& w = *static_cast<PooledDynamicsWorld*>(self);
   if (end > begin) w.integrateTransformsInternal(&w.m_nonStaticRigidBodies[begin], end - begin, w.dt_);
+  if (!w.tail_fused_) return;
+  deactivate_bodies(self, begin, end, worker);
+  motion_state_bodies(self, begin, end, worker);
+  clear_force_bodies(self, begin, end, worker);
 }
 
 void PooledDynamicsWorld::deactivate_bodies(void* self, int begin, int end, int /*worker*/) {
@@ -94,7 +101,7 @@ void PooledDynamicsWorld::motion_state_bodies(void* self, int begin, int end, in
   auto& w = *static_cast<PooledDynamicsWorld*>(self);
   for (int i = begin; i < end; ++i) {
     btRigidBody* body = w.m_nonStaticRigidBodies[i];
-    if (body->isActive()) w.synchronizeSingleMotionState(body);
+    if (w.m_synchronizeAllMotionStates || body->isActive()) w.synchronizeSingleMotionState(body);
   }
 }
 
@@ -132,6 +139,15 @@ void PooledDynamicsWorld::aabb_objects(void* self, int begin, int end, int /*wor
 
 // ---- the overridden stages ---------------------------------------------------------------
 
+int PooledDynamicsWorld::stepSimulation(btScalar timeStep, int maxSubSteps, btScalar fixedTimeStep) {
+  single_substep_ = maxSubSteps == 0;  // a variable step: at most one internal step
+  const int n = btDiscreteDynamicsWorld::stepSimulation(timeStep, maxSubSteps, fixedTimeStep);
+  single_substep_ = false;
+  gravity_pending_ = false;
+  tail_fused_ = false;
+  return n;
+}
+
 void PooledDynamicsWorld::saveKinematicState(btScalar timeStep) {
   if (!parallel()) return btDiscreteDynamicsWorld::saveKinematicState(timeStep);
   dt_ = timeStep;
@@ -140,6 +156,12 @@ void PooledDynamicsWorld::saveKinematicState(btScalar timeStep) {
 
 void PooledDynamicsWorld::applyGravity() {
   if (!parallel()) return btDiscreteDynamicsWorld::applyGravity();
+  // nothing reads the forces before predictUnconstraintMotion unless a pre-tick callback
+  // does: then gravity is added here, else in the same pass as the prediction
+  if (!m_internalPreTickCallback) {
+    gravity_pending_ = true;
+    return;
+  }
   pool_->run(n_bodies(), &gravity_bodies, this);
 }
 
@@ -148,33 +170,45 @@ void PooledDynamicsWorld::predictUnconstraintMotion(btScalar timeStep) {
   dt_ = timeStep;
   ccd_seen_.fill(0);
   pool_->run(n_bodies(), &predict_bodies, this);
+  gravity_pending_ = false;
 }
 
 void PooledDynamicsWorld::createPredictiveContacts(btScalar timeStep) {
-  if (!parallel() || ccd_this_step()) return btDiscreteDynamicsWorld::createPredictiveContacts(timeStep);
+  if (!parallel()) return btDiscreteDynamicsWorld::createPredictiveContacts(timeStep);
+  // hit fractions were reset by predict_bodies; with a CCD body Bullet's own serial loop
+  // runs (its convex sweeps add predictive manifolds; for the other bodies it repeats the
+  // reset, which has no further effect)
+  if (ccd_this_step()) return btDiscreteDynamicsWorld::createPredictiveContacts(timeStep);
   releasePredictiveContacts();
-  dt_ = timeStep;
-  pool_->run(n_bodies(), &hit_fraction_bodies, this);
 }
 
 void PooledDynamicsWorld::integrateTransforms(btScalar timeStep) {
   if (!parallel() || ccd_this_step()) return btDiscreteDynamicsWorld::integrateTransforms(timeStep);
+  // the tail (deactivation, motion states, clearing forces) joins the integration pass
+  // when nothing runs between them: no actions, no tick callback, and the last substep
+  tail_fused_ = single_substep_ && m_actions.size() == 0 && !m_internalTickCallback;
   dt_ = timeStep;
   pool_->run(n_bodies(), &integrate_bodies, this);
 }
 
 void PooledDynamicsWorld::updateActivationState(btScalar timeStep) {
+  if (tail_fused_) return;  // done in integrate_bodies
   if (!parallel()) return btDiscreteDynamicsWorld::updateActivationState(timeStep);
   dt_ = timeStep;
   pool_->run(n_bodies(), &deactivate_bodies, this);
 }
 
 void PooledDynamicsWorld::synchronizeMotionStates() {
-  if (!parallel() || m_synchronizeAllMotionStates) return btDiscreteDynamicsWorld::synchronizeMotionStates();
+  if (tail_fused_) return;  // done in integrate_bodies
+  if (!parallel()) return btDiscreteDynamicsWorld::synchronizeMotionStates();
   pool_->run(n_bodies(), &motion_state_bodies, this);
 }
 
 void PooledDynamicsWorld::clearForces() {
+  if (tail_fused_) {  // done in integrate_bodies
+    tail_fused_ = false;
+    return;
+  }
   if (!parallel()) return btDiscreteDynamicsWorld::clearForces();
   pool_->run(n_bodies(), &clear_force_bodies, this);
 }

@@ -6,7 +6,11 @@
 // hit fractions (createPredictiveContacts without CCD), AABBs (computed in parallel, handed
 // to the broadphase in object order), integration of the transforms, deactivation,
 // motion states and clearing the forces. Each touches one body and nothing shared, so the
-// result is bit-identical to Bullet's serial loops for any number of threads.
+// result is bit-identical to Bullet's serial loops for any number of threads. Loops that
+// follow each other with nothing in between run as one pass per body, in Bullet's order
+// (gravity + prediction + hit fraction; integration + deactivation + motion state +
+// clearing in a single-substep stepSimulation without actions or tick callbacks): one
+// dispatch and one trip through the bodies' memory instead of several.
 // Serial as in Bullet: the broadphase update, the narrowphase, islands and the constraint
 // solver.
 // Why: Debian's Bullet is built without BT_THREADSAFE, so btDiscreteDynamicsWorldMt and
@@ -34,6 +38,8 @@ class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
   PooledDynamicsWorld(btDispatcher* dispatcher, btBroadphaseInterface* broadphase, btConstraintSolver* solver,
                       btCollisionConfiguration* config, ThreadPool* pool);
 
+  int stepSimulation(btScalar timeStep, int maxSubSteps = 1, btScalar fixedTimeStep = btScalar(1.) / btScalar(60.)) override;
+
  protected:
   void saveKinematicState(btScalar timeStep) override;
   void applyGravity() override;
@@ -48,7 +54,6 @@ class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
  private:
   // (ctx = this, bodies [begin, end)) => the stage on them; the pool's task signature
   static void predict_bodies(void* self, int begin, int end, int worker);
-  static void hit_fraction_bodies(void* self, int begin, int end, int worker);
   static void integrate_bodies(void* self, int begin, int end, int worker);
   static void deactivate_bodies(void* self, int begin, int end, int worker);
   static void gravity_bodies(void* self, int begin, int end, int worker);
@@ -72,6 +77,10 @@ class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
   btScalar dt_ = 0;  // the timestep of the stage being run
   btAlignedObjectArray<ObjectAabb> aabbs_;  // per collision object, kept between steps
   std::array<uint8_t, ThreadPool::kMaxThreads> ccd_seen_{};  // per worker, this step
+  // pass fusion (one pass over the bodies instead of several where nothing runs between):
+  bool single_substep_ = false;   // inside stepSimulation(dt, 0): at most one internal step
+  bool gravity_pending_ = false;  // applyGravity deferred to predict_bodies
+  bool tail_fused_ = false;       // deactivation, motion states, clearing done in integrate_bodies
 };
 
 }  // namespace phui

@@ -6,7 +6,8 @@
 //    btDiscreteDynamicsWorld and btSequentialImpulseConstraintSolver, and by the pooled pair
 //    with 2 and 3 threads. Every transform, velocity and activation state is equal to the
 //    last bit after every step.
-//  - The same with a CCD body (the pooled integration then runs Bullet's serial code).
+//  - The same with a CCD body (the pooled integration then runs Bullet's serial code), and
+//    with Bullet's fixed-step loop of several substeps per call.
 //  - The scene must really contain contacts and a body that fell asleep, or those paths
 //    would not be compared.
 #include <gtest/gtest.h>
@@ -85,15 +86,22 @@ struct Scene {
     return bodies.back().get();
   }
 
-  void step() {
+  // substeps > 0: stepSimulation(substeps ms, substeps, 1 ms), Bullet's fixed-step loop
+  // (forces kept over the substeps, cleared once); else one variable step of 1 ms
+  void step(int substeps = 0) {
     // the paddle sweeps through the pile from t = 0.3 s to 0.7 s, then stops
     const double t = 0.001 * steps;
     btTransform T = paddle->getWorldTransform();
     const double x = t < 0.3 ? -3.0 : t < 0.7 ? -3.0 + 10.0 * (t - 0.3) : 1.0;
     T.setOrigin(btVector3(x, 0, 0.3));
     paddle->setWorldTransform(T);  // a kinematic body: Bullet derives its velocity
-    world->stepSimulation(0.001, 0);
-    ++steps;
+    if (substeps > 0) {
+      world->stepSimulation(0.001 * substeps, substeps, 0.001);
+      steps += substeps;
+    } else {
+      world->stepSimulation(0.001, 0);
+      ++steps;
+    }
   }
 };
 
@@ -142,6 +150,18 @@ void expect_same_as_bullet(bool ccd) {
 TEST(PooledBullet, StepIsBulletsStepBitForBit) { expect_same_as_bullet(false); }
 
 TEST(PooledBullet, StepIsBulletsStepBitForBitWithACcdBody) { expect_same_as_bullet(true); }
+
+TEST(PooledBullet, FixedStepWithSubstepsIsBulletsBitForBit) {
+  // 4 internal steps per call: gravity is applied once for all four and the forces are
+  // cleared after the last, so the per-body passes must not be merged across substeps
+  Scene ref(0, false), two(2, false);
+  for (int k = 0; k < 400; ++k) {
+    ref.step(4);
+    two.step(4);
+    ASSERT_EQ(state_of(two), state_of(ref)) << "call " << k;
+  }
+  EXPECT_GT(ref.dispatcher.getNumManifolds(), 20);
+}
 
 }  // namespace
 }  // namespace phui
