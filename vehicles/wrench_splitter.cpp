@@ -41,11 +41,9 @@ SplitResult all_disturbance(const SplitInput& in, const SplitterParams& params, 
   return res;
 }
 
-}  // namespace
-
-// (ring, params, input) => SplitProblem: validation, G and the bounds (PAPER-NOTES §2-4)
-SplitCheck build_split_problem(const RingParams& ring, const SplitterParams& params,
-                               const SplitInput& in, SplitProblem& problem) {
+// (ring, params, input) => the checks that do not look at the active sensors: Ok,
+// NoneActive (nothing pressed) or Degenerate with the reason
+SplitCheck check_split_input(const RingParams& ring, const SplitterParams& params, const SplitInput& in) {
   if (!in.r.allFinite()) return {SplitStatus::Degenerate, "residual r is not finite"};
   // written negated so that a NaN limit also counts as exceeded
   if (!(in.r.cwiseAbs().maxCoeff() <= params.max_abs_residual)) {
@@ -59,6 +57,16 @@ SplitCheck build_split_problem(const RingParams& ring, const SplitterParams& par
     return {SplitStatus::Degenerate, "n_active out of range 0..ring size"};
   }
   if (in.n_active == 0) return {SplitStatus::NoneActive, ""};
+  return {SplitStatus::Ok, ""};
+}
+
+}  // namespace
+
+// (ring, params, input) => SplitProblem: validation, G and the bounds (PAPER-NOTES §2-4)
+SplitCheck build_split_problem(const RingParams& ring, const SplitterParams& params,
+                               const SplitInput& in, SplitProblem& problem) {
+  if (const SplitCheck c = check_split_input(ring, params, in); c.status != SplitStatus::Ok) return c;
+  const int n_ring = static_cast<int>(ring.sensors.size());
 
   problem.n_sensors = in.n_active;
   problem.w = params.w;
@@ -128,6 +136,10 @@ double split_objective(const SplitProblem& problem, const std::array<double, kMa
 
 // (ring, params, Λ̂_ext, R_B^H, active sensors) => SplitResult   (paper §5.2, eq. 25-37)
 SplitResult split_wrench(const RingParams& ring, const SplitterParams& params, const SplitInput& in) {
+  if (in.n_active == 0) {  // nothing pressed (most ticks): no problem to build
+    const SplitCheck check = check_split_input(ring, params, in);
+    return all_disturbance(in, params, check.status == SplitStatus::Ok ? SplitStatus::NoneActive : check.status);
+  }
   SplitProblem problem;
   const SplitCheck check = build_split_problem(ring, params, in, problem);
   if (check.status != SplitStatus::Ok) return all_disturbance(in, params, check.status);
