@@ -1023,8 +1023,13 @@ void World::pre_update() {
   apply_queued_commands();
   const double t = time_s();
 
-  // vehicles: pre-step state, accumulators (per vehicle, on the pool)
+  // vehicles: pre-step state, accumulators (per vehicle, on the pool); without avatars
+  // nothing runs between that and the forces, so both are one pass per vehicle
   const size_t n_slots = vehicles_.size();
+  if (n_avatars_ == 0) {
+    impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles, this);
+    return;
+  }
   impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles_state, this);
 
   // avatars: start due actions, arm and grip forces
@@ -1109,78 +1114,100 @@ void World::pre_update() {
   impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles_forces, this);
 }
 
+void World::pre_step_state(VehicleSlot& s) {
+  // (a vehicle) => its pre-step pose and velocity, accumulators cleared
+  s.p0 = s.plant->p_W_m();
+  s.R0 = s.plant->R_WB();
+  s.v0 = s.plant->v_W_mps();
+  s.w0_W = s.plant->omega_W_radps();
+  s.F_known_W.setZero();
+  s.tau_known_B.setZero();
+  s.F_int_W.setZero();
+  s.tau_int_B.setZero();
+  s.F_contact_W.setZero();
+  s.tau_contact_W.setZero();
+  s.ring_load = RingLoad{};
+  s.n_ring_F = 0;
+  s.ring_eager = false;
+  s.snap.n_contacts = 0;
+  s.snap.contacts_not_listed = 0;
+  s.n_partners = 0;
+}
+
+void World::pre_step_forces(VehicleSlot& s, double t) const {
+  // (a vehicle, its command) => motor speeds; rotor, disturbance and drag forces applied
+  // to its own Bullet body (no other body is touched)
+  const double dt = def_.physics_dt_s;
+  const double ground_z = def_.ground ? 0.0 : std::numeric_limits<double>::quiet_NaN();
+  // motors: (command) => ω through the first-order lag
+  if (s.stack) {
+    s.plant->step_motors(s.snap.command.rotor_speed_radps, s.snap.command.motors_enabled);
+  } else {
+    s.plant->step_motors(s.manual_cmd, s.manual_enabled);
+  }
+  Vec3 wind = Vec3::Zero();
+  if (s.wind) wind = s.wind->step(dt);
+  s.snap.wind_W_mps = wind;
+  s.rotor = s.plant->rotor_wrench(s.p0, s.R0, s.v0, s.w0_W, wind, ground_z);
+  Vec3 F_W = s.R0.col(2) * s.rotor.thrust_N + s.rotor.extra_force_W_N;
+  Vec3 tau_B = s.rotor.torque_B_Nm + s.rotor.extra_torque_B_Nm;
+  s.F_known_W += s.rotor.extra_force_W_N;
+  s.tau_known_B += s.rotor.extra_torque_B_Nm;
+  // disturbances: force at a point (+ free torque)
+  for (const Disturbance& d : s.disturbances) {
+    const DisturbanceWrench dist = disturbance_wrench(d, t, s.R0);
+    if (!dist.active) continue;
+    F_W += dist.F_W_N;
+    tau_B += dist.torque_about_com_B_Nm;
+    s.F_known_W += dist.F_W_N;
+    s.tau_known_B += dist.torque_about_com_B_Nm;
+  }
+  if (s.def.airframe_drag) {
+    const DragWrench dw = aerodynamic_drag(s.def.drag, wind, s.v0, s.R0, s.R0.transpose() * s.w0_W);
+    F_W += dw.F_W_N;
+    tau_B += dw.tau_B_Nm;
+    s.F_known_W += dw.F_W_N;
+    s.tau_known_B += dw.tau_B_Nm;
+  }
+  btRigidBody* body = s.plant->body();
+  body->applyCentralForce(to_bt(F_W));
+  body->applyTorque(to_bt(s.R0 * tau_B));
+}
+
+// The pre-update loops over slots [begin, end) on pool workers, with the cache hints for
+// the vehicles coming up (a slot two ahead, its parts one ahead).
 void World::pre_update_vehicles_state(void* world, int begin, int end, int /*worker*/) {
-  // (slots [begin, end)) => their pre-step pose and velocity, accumulators cleared
   World& w = *static_cast<World*>(world);
   for (int vi = begin; vi < end; ++vi) {
     if (vi + 2 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 2)], false);
     if (vi + 1 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 1)], false);
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
-    if (!s.alive) continue;
-    s.p0 = s.plant->p_W_m();
-    s.R0 = s.plant->R_WB();
-    s.v0 = s.plant->v_W_mps();
-    s.w0_W = s.plant->omega_W_radps();
-    s.F_known_W.setZero();
-    s.tau_known_B.setZero();
-    s.F_int_W.setZero();
-    s.tau_int_B.setZero();
-    s.F_contact_W.setZero();
-    s.tau_contact_W.setZero();
-    s.ring_load = RingLoad{};
-    s.n_ring_F = 0;
-    s.ring_eager = false;
-    s.snap.n_contacts = 0;
-    s.snap.contacts_not_listed = 0;
-    s.n_partners = 0;
+    if (s.alive) pre_step_state(s);
   }
 }
 
 void World::pre_update_vehicles_forces(void* world, int begin, int end, int /*worker*/) {
-  // (slots [begin, end), their commands) => motor speeds; rotor, disturbance and drag
-  // forces applied to their own Bullet bodies (no other body is touched)
   World& w = *static_cast<World*>(world);
   const double t = w.time_s();
-  const double dt = w.def_.physics_dt_s;
-  const double ground_z = w.def_.ground ? 0.0 : std::numeric_limits<double>::quiet_NaN();
+  for (int vi = begin; vi < end; ++vi) {
+    if (vi + 2 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 2)], false);
+    if (vi + 1 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 1)], false);
+    VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
+    if (s.alive) w.pre_step_forces(s, t);
+  }
+}
+
+void World::pre_update_vehicles(void* world, int begin, int end, int /*worker*/) {
+  // both of the above, one vehicle at a time (when no avatar's grip comes between them)
+  World& w = *static_cast<World*>(world);
+  const double t = w.time_s();
   for (int vi = begin; vi < end; ++vi) {
     if (vi + 2 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 2)], false);
     if (vi + 1 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 1)], false);
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;
-    // motors: (command) => ω through the first-order lag
-    if (s.stack) {
-      s.plant->step_motors(s.snap.command.rotor_speed_radps, s.snap.command.motors_enabled);
-    } else {
-      s.plant->step_motors(s.manual_cmd, s.manual_enabled);
-    }
-    Vec3 wind = Vec3::Zero();
-    if (s.wind) wind = s.wind->step(dt);
-    s.snap.wind_W_mps = wind;
-    s.rotor = s.plant->rotor_wrench(s.p0, s.R0, s.v0, s.w0_W, wind, ground_z);
-    Vec3 F_W = s.R0.col(2) * s.rotor.thrust_N + s.rotor.extra_force_W_N;
-    Vec3 tau_B = s.rotor.torque_B_Nm + s.rotor.extra_torque_B_Nm;
-    s.F_known_W += s.rotor.extra_force_W_N;
-    s.tau_known_B += s.rotor.extra_torque_B_Nm;
-    // disturbances: force at a point (+ free torque)
-    for (const Disturbance& d : s.disturbances) {
-      const DisturbanceWrench dist = disturbance_wrench(d, t, s.R0);
-      if (!dist.active) continue;
-      F_W += dist.F_W_N;
-      tau_B += dist.torque_about_com_B_Nm;
-      s.F_known_W += dist.F_W_N;
-      s.tau_known_B += dist.torque_about_com_B_Nm;
-    }
-    if (s.def.airframe_drag) {
-      const DragWrench dw = aerodynamic_drag(s.def.drag, wind, s.v0, s.R0, s.R0.transpose() * s.w0_W);
-      F_W += dw.F_W_N;
-      tau_B += dw.tau_B_Nm;
-      s.F_known_W += dw.F_W_N;
-      s.tau_known_B += dw.tau_B_Nm;
-    }
-    btRigidBody* body = s.plant->body();
-    body->applyCentralForce(to_bt(F_W));
-    body->applyTorque(to_bt(s.R0 * tau_B));
+    pre_step_state(s);
+    w.pre_step_forces(s, t);
   }
 }
 

@@ -304,6 +304,9 @@ class World {
   // the per-vehicle part of PostUpdate for slots [begin, end) (runs on pool worker `worker`)
   static void pre_update_vehicles_state(void* world, int begin, int end, int worker);
   static void pre_update_vehicles_forces(void* world, int begin, int end, int worker);
+  static void pre_update_vehicles(void* world, int begin, int end, int worker);  // both, fused
+  static void pre_step_state(VehicleSlot& s);
+  void pre_step_forces(VehicleSlot& s, double t) const;
   static void post_update_vehicles(void* world, int begin, int end, int worker);
   void post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof);
   // cache hints for a vehicle coming up in a loop (engine/prefetch.hpp; never change a
