@@ -76,6 +76,7 @@ struct WorldRunnerOptions {
   std::vector<std::string> scenario_roots;  // directories `world load` may read from
   std::size_t event_capacity = 4096;
   LinkClock link_clock = LinkClock::Wall;  // hardware links' time base
+  int threads = 1;  // WorldDef::threads of every world built (start, reset, load): 1..64
 };
 
 class WorldRunner final : public SimulationService {

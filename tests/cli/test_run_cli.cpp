@@ -124,6 +124,30 @@ TEST(RunCli, PassingScenarioWritesTheRunDirectoryAndExitsZero) {
   EXPECT_TRUE(fs::exists(dir / "run" / "events.jsonl"));
 }
 
+TEST(RunCli, ThreadsChangeNothingButTheSpeed) {
+  // the multi-vehicle scenario (four vehicles bumping, four avatars pushing) with 1 and 2
+  // threads: the same telemetry hash, the same CSV bytes; a bad count is refused
+  const fs::path dir = scratch("threads");
+  const std::string file = std::string(PHUI_SOURCE_DIR) + "/configs/scenarios/multi-uav.json";
+  std::string hash[2], csv[2];
+  for (int t = 1; t <= 2; ++t) {
+    const fs::path out = dir / ("run" + std::to_string(t));
+    const RunOutput r = phui_run(dir, quote(file) + " --quiet --threads " + std::to_string(t) + " --out " + quote(out.string()));
+    ASSERT_EQ(r.exit_status, 0) << r.out << r.err;
+    std::ifstream sj(out / "summary.json");
+    hash[t - 1] = json::parse(sj)["telemetry_hash"].get<std::string>();
+    // the CSV minus its last column (split.solve_time_us, wall clock)
+    std::ifstream in(out / "telemetry_runner-w.csv");
+    for (std::string line; std::getline(in, line);) csv[t - 1] += line.substr(0, line.rfind(',')) + "\n";
+  }
+  EXPECT_EQ(hash[0], hash[1]);
+  EXPECT_GT(csv[0].size(), 10000u);
+  EXPECT_EQ(csv[0], csv[1]);
+  const RunOutput bad = phui_run(dir, quote(file) + " --threads 0");
+  EXPECT_EQ(bad.exit_status, 2);
+  EXPECT_NE(bad.err.find("--threads"), std::string::npos) << bad.err;
+}
+
 TEST(RunCli, FailingExpectationExitsOneWithALineSayingByHowMuch) {
   const fs::path dir = scratch("fail");
   // impossible: the residual settles at +1 N, not below 0.5 N

@@ -180,6 +180,41 @@ TEST(WorldRunner, TelemetryRateAndSnapshotsFollowPhysicsSteps) {
   EXPECT_NEAR(s->vehicles[1].truth.p_W_m.y(), 2.0, 0.05);
 }
 
+// every vehicle's true state, measurement and stack output in two snapshots, bit for bit
+void expect_same_vehicles(const Snapshot& a, const Snapshot& b) {
+  ASSERT_EQ(a.vehicles.size(), b.vehicles.size());
+  EXPECT_EQ(a.t_s, b.t_s);
+  for (size_t i = 0; i < a.vehicles.size(); ++i) {
+    const VehicleFrame &va = a.vehicles[i], &vb = b.vehicles[i];
+    EXPECT_EQ(va.truth.p_W_m, vb.truth.p_W_m) << va.name;
+    EXPECT_EQ(va.truth.v_W_mps, vb.truth.v_W_mps) << va.name;
+    EXPECT_EQ(va.measurement.p_W_m, vb.measurement.p_W_m) << va.name;
+    EXPECT_EQ(va.telemetry.residual, vb.telemetry.residual) << va.name;
+    EXPECT_EQ(va.telemetry.F_int_W, vb.telemetry.F_int_W) << va.name;
+    EXPECT_EQ(va.telemetry.rotor_speed_radps, vb.telemetry.rotor_speed_radps) << va.name;
+  }
+}
+
+TEST(WorldRunner, TwoThreadsServeTheSameWorldAsOne) {
+  // the same push on the default scenario, stepped on the test's thread by a one-thread
+  // and a two-thread world: equal while the avatar presses s3 and after it let go
+  WorldRunnerOptions two;
+  two.threads = 2;
+  auto a = make_runner();
+  auto b = make_runner(two);
+  for (WorldRunner* r : {a.get(), b.get()}) {
+    r->step_now(300);
+    ASSERT_TRUE(send(*r, "push", {{"vehicle", "uav1"}, {"sensor", 3}, {"force_N", 2.0}, {"duration_s", 0.8}}).ok);
+    r->step_now(700);
+  }
+  const auto pa = a->latest();
+  EXPECT_GT(pa->vehicles[vehicle_index(*pa, "uav1")].telemetry.F_int_W.norm(), 0.5) << "the push presses the ring";
+  expect_same_vehicles(*pa, *b->latest());
+  a->step_now(800);
+  b->step_now(800);
+  expect_same_vehicles(*a->latest(), *b->latest());
+}
+
 TEST(WorldRunner, PauseStepAndResetOnTheWorldThread) {
   auto r = make_runner();
   r->start();

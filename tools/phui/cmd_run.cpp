@@ -63,10 +63,13 @@ int run(int argc, char** argv) {
   CLI::App app{"Run a scenario headless: progress, metrics, expectations (exit 1 if one fails).", "phui run"};
   std::string scenario_path, out_dir;
   uint64_t seed = 0;
+  int threads = 1;
   bool realtime = false, quiet = false;
   app.add_option("scenario", scenario_path, "scenario file (configs/scenarios/*.json)")->required();
   app.add_option("--out", out_dir, "write the run directory (telemetry CSV, scenario.json, summary.json, events.jsonl)");
   CLI::Option* seed_opt = app.add_option("--seed", seed, "replace the scenario's world seed");
+  app.add_option("--threads,-j", threads, "threads for the per-vehicle work and Bullet's per-body loops (results are identical for any)")
+      ->check(CLI::Range(1, 64));
   app.add_flag("--realtime", realtime, "pace the simulation to wall-clock time");
   app.add_flag("--quiet", quiet, "no progress and no table: only failed expectations");
   try {
@@ -80,6 +83,7 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", scenario.error().c_str());
     return 2;
   }
+  scenario.value().world.threads = threads;
   RunOptions options;
   if (*seed_opt) options.seed = seed;
   options.realtime = realtime;

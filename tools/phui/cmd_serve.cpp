@@ -46,6 +46,7 @@ int serve_main(int argc, char** argv) {
   std::size_t max_clients = 64;
   std::vector<std::string> allow_origins;
   uint64_t seed = 0;
+  int threads = 1;
   app.add_option("--scenario", scenario_path, "scenario file (default: two hovering vehicles and one avatar)")
       ->check(CLI::ExistingFile);
   app.add_option("--bind", bind, "address to listen on (default loopback)");
@@ -60,6 +61,8 @@ int serve_main(int argc, char** argv) {
       ->check(CLI::Range(1.0, 10000.0));
   app.add_option("--runs-dir", runs_dir, "where `record` writes run directories");
   CLI::Option* seed_opt = app.add_option("--seed", seed, "replace the scenario's world seed");
+  app.add_option("--threads,-j", threads, "threads for the per-vehicle work and Bullet's per-body loops (results are identical for any)")
+      ->check(CLI::Range(1, 64));
   std::vector<std::string> hardware;
   app.add_option("--hardware", hardware,
                  "attach a hardware link to a vehicle (repeatable): NAME=udp:LISTEN_PORT[:HOST:PORT] or "
@@ -99,6 +102,7 @@ int serve_main(int argc, char** argv) {
   wo.start_paused = paused;
   wo.telemetry_rate_Hz = telemetry_rate;
   wo.runs_dir = runs_dir;
+  wo.threads = threads;
   wo.load_scenario = [](const std::string& path) { return phui::load_scenario(path); };
   if (!scenario_path.empty())
     wo.scenario_roots.push_back(std::filesystem::absolute(scenario_path).parent_path().string());
