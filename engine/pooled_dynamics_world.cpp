@@ -66,11 +66,16 @@ void PooledDynamicsWorld::integrate_bodies(void* self, int begin, int end, int w
   // (bodies, none with CCD) => transforms advanced by their velocities; with the fused
   // tail also deactivation, motion state and cleared forces (in Bullet's order per body)
   auto& w = *static_cast<PooledDynamicsWorld*>(self);
-  if (end > begin) w.integrateTransformsInternal(&w.m_nonStaticRigidBodies[begin], end - begin, w.dt_);
-  if (!w.tail_fused_) return;
-  deactivate_bodies(self, begin, end, worker);
-  motion_state_bodies(self, begin, end, worker);
-  clear_force_bodies(self, begin, end, worker);
+  if (!w.tail_fused_) {
+    if (end > begin) w.integrateTransformsInternal(&w.m_nonStaticRigidBodies[begin], end - begin, w.dt_);
+    return;
+  }
+  for (int i = begin; i < end; ++i) {
+    w.integrateTransformsInternal(&w.m_nonStaticRigidBodies[i], 1, w.dt_);
+    deactivate_bodies(self, i, i + 1, worker);
+    motion_state_bodies(self, i, i + 1, worker);
+    clear_force_bodies(self, i, i + 1, worker);
+  }
 }
 
 void PooledDynamicsWorld::deactivate_bodies(void* self, int begin, int end, int /*worker*/) {
