@@ -326,10 +326,11 @@ void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
   prefetch(&s.def.nominal.gravity_mps2, sizeof(double));
 }
 
-void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post) {
+void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step) {
   // (slot, in cache) => the objects it points to requested: plant and Bullet body; for
-  // PostUpdate also the ring sensor, mocap (state), IMU, estimator (head and tail: its
-  // IMU ring buffer sits in the middle) and the stack object
+  // PostUpdate (of step `step`) also the ring sensor, mocap (state), IMU, estimator (all
+  // but its IMU ring buffer) and, when the step is one of the vehicle's control ticks, the
+  // stack's state and the snapshot's measurement and telemetry
   if (!s.alive) return;
   prefetch_object(s.plant.get());
   prefetch(s.body, sizeof(btRigidBody));
@@ -339,19 +340,19 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post) {
   prefetch_object(s.ring_sensor.get());
   if (s.mocap) s.mocap->prefetch_state();
   if (s.imu) prefetch_object(s.imu.get());
-  if (s.estimator) {
-    const char* e = reinterpret_cast<const char*>(s.estimator.get());
-    constexpr size_t kHead = 1024, kTail = 512;
-    prefetch(e, std::min(sizeof(StateEstimator), kHead));
-    if (sizeof(StateEstimator) > kHead + kTail) prefetch(e + sizeof(StateEstimator) - kTail, kTail);
+  if (s.estimator) s.estimator->prefetch_state();
+  if ((step - s.first_step) % s.steps_per_tick == 0) {  // a control tick: measurement, stack
+    prefetch(&s.snap.measurement, sizeof(Measurement) + sizeof(StackTelemetry));  // both rewritten
+    if (s.stack) s.stack->prefetch();
   }
-  if (s.stack) prefetch_object(s.stack.get());
 }
 
 void World::prefetch_vehicle_deep(const VehicleSlot& s) {
   // (slot and its objects in cache) => what those objects point to: the mocap's queue
-  // entries (their index is in its head)
-  if (s.alive && s.mocap) s.mocap->prefetch_queue();
+  // entries and the estimator's next IMU slot (their indices are in the objects' heads)
+  if (!s.alive) return;
+  if (s.mocap) s.mocap->prefetch_queue();
+  if (s.estimator) s.estimator->prefetch_buffer();
 }
 
 World::World(const WorldDef& def) : def_(def) {
@@ -1414,7 +1415,7 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
   const double t = w.time_s();
   for (int vi = begin; vi < end; ++vi) {
     if (vi + 3 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
-    if (vi + 2 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true);
+    if (vi + 2 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_);
     if (vi + 1 < end) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)]);
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;

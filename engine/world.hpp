@@ -313,7 +313,7 @@ class World {
   // result): its slot's hot lines first, the objects the slot points to once the slot is
   // in cache, what those point to last (a few vehicles ahead, one level per vehicle)
   static void prefetch_vehicle_slot(const VehicleSlot& s, bool post);
-  static void prefetch_vehicle_parts(const VehicleSlot& s, bool post);
+  static void prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step = 0);
   static void prefetch_vehicle_deep(const VehicleSlot& s);
 
   WorldDef def_;

@@ -333,6 +333,11 @@ void Stack::set_armed(bool armed) {
 bool Stack::armed() const { return impl_->armed; }
 const VehicleParams& Stack::params() const { return impl_->params; }
 const StackTelemetry& Stack::telemetry() const { return impl_->telemetry; }
+
+void Stack::prefetch() const {
+  const char* p = reinterpret_cast<const char*>(impl_.get());
+  for (size_t off = 0; off < sizeof(Impl); off += 64) __builtin_prefetch(p + off, 0, 3);
+}
 const Command& Stack::command() const { return impl_->command; }
 
 }  // namespace phui

@@ -60,6 +60,10 @@ class Stack {
 
   const VehicleParams& params() const;
   const StackTelemetry& telemetry() const;
+
+  // Cache hint: asks the CPU to bring the stack's state into the cache ahead of a step()
+  // (the ~4 kB that step() reads and writes). Never changes a result.
+  void prefetch() const;
   const Command& command() const;
 
  private:

@@ -343,6 +343,23 @@ void StateEstimator::filter_outputs(const ImuSample& s, double dt) {
 
 // ---- inputs -----------------------------------------------------------------------------
 
+namespace {
+void prefetch_bytes(const void* begin, const void* end) {
+  for (const char* c = static_cast<const char*>(begin); c < static_cast<const char*>(end); c += 64)
+    __builtin_prefetch(c, 0, 3);
+}
+}  // namespace
+
+void StateEstimator::prefetch_state() const {
+  prefetch_bytes(this, &buf_);
+  prefetch_bytes(&buf_head_, this + 1);
+}
+
+void StateEstimator::prefetch_buffer() const {
+  const ImuSample& next = buf_[(buf_head_ + buf_size_) % kEstimatorImuBuffer];
+  prefetch_bytes(&next, &next + 1);
+}
+
 void StateEstimator::on_imu(const ImuSample& s) {
   if (params_.mode == EstimatorMode::PassThrough) return;
   if (!std::isfinite(s.t_s) || !plausible(s.gyro_B_radps) || !plausible(s.accel_B_mps2) ||

@@ -147,6 +147,12 @@ class StateEstimator {
   const StateEstimatorStats& stats() const { return stats_; }
   const StateEstimatorParams& params() const { return params_; }
 
+  // Cache hints (never change a result): prefetch_state() asks for everything but the IMU
+  // ring buffer (parameters, filter core, output, bookkeeping); prefetch_buffer(), once
+  // that is in cache, for the buffer slot the next IMU sample goes to.
+  void prefetch_state() const;
+  void prefetch_buffer() const;
+
  private:
   using Mat9 = Eigen::Matrix<double, 9, 9>;
 
