@@ -3,7 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "engine/prefetch.hpp"
+#include "vehicles/prefetch.hpp"
 
 namespace phui {
 

@@ -87,7 +87,7 @@ class MotionCapture {
   int64_t rejected_inputs() const { return n_rejected_; }
   int pending_count() const { return queue_size_; }         // captured, not yet delivered
 
-  // Cache hints before step() (engine/prefetch.hpp), not the whole ~7 KiB of buffers;
+  // Cache hints before step() (vehicles/prefetch.hpp), not the whole ~7 KiB of buffers;
   // they change nothing. prefetch_state(): parameters, counters, the first delivered
   // entries (computes addresses only: safe to call while this object is not in cache);
   // prefetch_queue(): the queue entries step() reads next (reads the queue's head and

@@ -14,7 +14,6 @@
 
 #include <btBulletDynamicsCommon.h>
 
-#include "engine/prefetch.hpp"
 #include "engine/rng.hpp"
 #include "engine/telemetry_signals.hpp"
 #include "vehicles/stack.hpp"
@@ -315,8 +314,6 @@ Result<Scenario> make_stress_scenario(const StressConfig& c, const Scenario* bas
 
 struct StressRunner::Track {
   VehicleId id;
-  const VehicleSnapshot* snap = nullptr;  // World::vehicle(id): valid while the vehicle
-                                          // exists (the runner never removes one)
   const std::vector<TelemetrySignal>* signals = nullptr;  // the deterministic ones (shared
                                                           // by all vehicles with as many
                                                           // sensors: signal_tables_)
@@ -371,7 +368,6 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
     ids_.push_back(id.value());
     Track tr;
     tr.id = id.value();
-    tr.snap = &world_->vehicle(id.value());
     const int n_sensors = std::clamp(world_->vehicle(id.value()).n_sensors, 0, kMaxSensors);
     std::vector<TelemetrySignal>& table = signal_tables_[static_cast<size_t>(n_sensors)];
     if (table.empty()) {

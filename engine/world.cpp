@@ -11,7 +11,7 @@
 #include "engine/bullet_heap.hpp"
 #include "engine/pooled_constraint_solver.hpp"
 #include "engine/pooled_dynamics_world.hpp"
-#include "engine/prefetch.hpp"
+#include "vehicles/prefetch.hpp"
 #include "engine/ring_contact_model.hpp"
 #include "engine/ring_sensor.hpp"
 #include "engine/rng.hpp"
@@ -1175,41 +1175,31 @@ void World::pre_step_forces(VehicleSlot& s, double t) const {
   body->applyTorque(to_bt(s.R0 * tau_B));
 }
 
-// The pre-update loops over slots [begin, end) on pool workers, with the cache hints for
-// the vehicles coming up (a slot two ahead, its parts one ahead).
-void World::pre_update_vehicles_state(void* world, int begin, int end, int /*worker*/) {
-  World& w = *static_cast<World*>(world);
+void World::pre_update_slots(int begin, int end, bool state, bool forces) {
+  // (slots [begin, end)) => pre-step state and/or forces, one vehicle at a time, with the
+  // cache hints for the vehicles coming up (a slot two ahead, its parts one ahead)
+  const double t = time_s();
   for (int vi = begin; vi < end; ++vi) {
-    if (vi + 2 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 2)], false);
-    if (vi + 1 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 1)], false);
-    VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
-    if (s.alive) pre_step_state(s);
+    if (vi + 2 < end) prefetch_vehicle_slot(*vehicles_[static_cast<size_t>(vi + 2)], false);
+    if (vi + 1 < end) prefetch_vehicle_parts(*vehicles_[static_cast<size_t>(vi + 1)], false);
+    VehicleSlot& s = *vehicles_[static_cast<size_t>(vi)];
+    if (!s.alive) continue;
+    if (state) pre_step_state(s);
+    if (forces) pre_step_forces(s, t);
   }
+}
+
+// the pre-update passes as pool tasks: state, forces, or both (no avatar grip between them)
+void World::pre_update_vehicles_state(void* world, int begin, int end, int /*worker*/) {
+  static_cast<World*>(world)->pre_update_slots(begin, end, true, false);
 }
 
 void World::pre_update_vehicles_forces(void* world, int begin, int end, int /*worker*/) {
-  World& w = *static_cast<World*>(world);
-  const double t = w.time_s();
-  for (int vi = begin; vi < end; ++vi) {
-    if (vi + 2 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 2)], false);
-    if (vi + 1 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 1)], false);
-    VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
-    if (s.alive) w.pre_step_forces(s, t);
-  }
+  static_cast<World*>(world)->pre_update_slots(begin, end, false, true);
 }
 
 void World::pre_update_vehicles(void* world, int begin, int end, int /*worker*/) {
-  // both of the above, one vehicle at a time (when no avatar's grip comes between them)
-  World& w = *static_cast<World*>(world);
-  const double t = w.time_s();
-  for (int vi = begin; vi < end; ++vi) {
-    if (vi + 2 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 2)], false);
-    if (vi + 1 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 1)], false);
-    VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
-    if (!s.alive) continue;
-    pre_step_state(s);
-    w.pre_step_forces(s, t);
-  }
+  static_cast<World*>(world)->pre_update_slots(begin, end, true, true);
 }
 
 void World::post_update() {

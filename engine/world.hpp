@@ -301,15 +301,17 @@ class World {
   void pre_update();
   void post_update();
   struct WorkerProfile;
-  // the per-vehicle part of PostUpdate for slots [begin, end) (runs on pool worker `worker`)
+  // the per-vehicle parts of PreUpdate and PostUpdate for slots [begin, end) (pool tasks,
+  // run on pool worker `worker`)
   static void pre_update_vehicles_state(void* world, int begin, int end, int worker);
   static void pre_update_vehicles_forces(void* world, int begin, int end, int worker);
   static void pre_update_vehicles(void* world, int begin, int end, int worker);  // both, fused
+  void pre_update_slots(int begin, int end, bool state, bool forces);
   static void pre_step_state(VehicleSlot& s);
   void pre_step_forces(VehicleSlot& s, double t) const;
   static void post_update_vehicles(void* world, int begin, int end, int worker);
   void post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof);
-  // cache hints for a vehicle coming up in a loop (engine/prefetch.hpp; never change a
+  // cache hints for a vehicle coming up in a loop (vehicles/prefetch.hpp; never change a
   // result): its slot's hot lines first, the objects the slot points to once the slot is
   // in cache, what those point to last (a few vehicles ahead, one level per vehicle)
   static void prefetch_vehicle_slot(const VehicleSlot& s, bool post);

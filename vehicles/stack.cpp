@@ -35,6 +35,7 @@
 #include "vehicles/admittance.hpp"
 #include "vehicles/geometric_tracker.hpp"
 #include "vehicles/mixer.hpp"
+#include "vehicles/prefetch.hpp"
 #include "vehicles/residual_observer.hpp"
 #include "vehicles/trajectory_generator.hpp"
 #include "vehicles/wrench_splitter.hpp"
@@ -334,10 +335,7 @@ bool Stack::armed() const { return impl_->armed; }
 const VehicleParams& Stack::params() const { return impl_->params; }
 const StackTelemetry& Stack::telemetry() const { return impl_->telemetry; }
 
-void Stack::prefetch() const {
-  const char* p = reinterpret_cast<const char*>(impl_.get());
-  for (size_t off = 0; off < sizeof(Impl); off += 64) __builtin_prefetch(p + off, 0, 3);
-}
+void Stack::prefetch() const { phui::prefetch(impl_.get(), sizeof(Impl)); }
 const Command& Stack::command() const { return impl_->command; }
 
 }  // namespace phui

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "vehicles/prefetch.hpp"
+
 namespace phui {
 
 namespace {
@@ -343,21 +345,16 @@ void StateEstimator::filter_outputs(const ImuSample& s, double dt) {
 
 // ---- inputs -----------------------------------------------------------------------------
 
-namespace {
-void prefetch_bytes(const void* begin, const void* end) {
-  for (const char* c = static_cast<const char*>(begin); c < static_cast<const char*>(end); c += 64)
-    __builtin_prefetch(c, 0, 3);
-}
-}  // namespace
-
 void StateEstimator::prefetch_state() const {
-  prefetch_bytes(this, &buf_);
-  prefetch_bytes(&buf_head_, this + 1);
+  auto bytes = [](const void* a, const void* b) {
+    return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
+  };
+  prefetch(this, bytes(this, &buf_));
+  prefetch(&buf_head_, bytes(&buf_head_, this + 1));
 }
 
 void StateEstimator::prefetch_buffer() const {
-  const ImuSample& next = buf_[(buf_head_ + buf_size_) % kEstimatorImuBuffer];
-  prefetch_bytes(&next, &next + 1);
+  prefetch_object(&buf_[(buf_head_ + buf_size_) % kEstimatorImuBuffer]);
 }
 
 void StateEstimator::on_imu(const ImuSample& s) {

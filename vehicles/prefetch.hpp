@@ -6,6 +6,8 @@
 // (~40 MB) none of them is in cache when its vehicle comes up, and every first touch
 // is a dependent cache miss. Prefetching the next vehicle's objects while the current
 // one is computed overlaps those misses with work.
+// Here (vehicles/, the lowest layer) so that the stack and the estimator can give hints for
+// their own state (Stack::prefetch, StateEstimator::prefetch_state) with the same helper.
 // A hint only: never changes a result, never faults (invalid addresses are ignored by
 // the hardware; callers still pass only valid ones).
 #include <cstddef>
