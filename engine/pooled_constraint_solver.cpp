@@ -30,7 +30,7 @@ void PooledConstraintSolver::convert_bodies(void* self, int begin, int end, int 
       sb.m_externalTorqueImpulse += body->computeGyroscopicImpulseImplicit_Body(info.m_timeStep);
     }
   }
-  s.serial_needed_[static_cast<size_t>(worker)] = serial ? 1 : 0;
+  if (serial) s.serial_needed_[static_cast<size_t>(worker)] = 1;  // a worker may run several chunks
 }
 
 void PooledConstraintSolver::write_back_bodies(void* self, int begin, int end, int /*worker*/) {

@@ -1,5 +1,6 @@
 #include "engine/pooled_dynamics_world.hpp"
 
+#include <BulletCollision/BroadphaseCollision/btDbvtBroadphase.h>
 #include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
 
 namespace phui {
@@ -7,7 +8,9 @@ namespace phui {
 PooledDynamicsWorld::PooledDynamicsWorld(btDispatcher* dispatcher, btBroadphaseInterface* broadphase,
                                          btConstraintSolver* solver, btCollisionConfiguration* config,
                                          ThreadPool* pool)
-    : btDiscreteDynamicsWorld(dispatcher, broadphase, solver, config), pool_(pool) {}
+    : btDiscreteDynamicsWorld(dispatcher, broadphase, solver, config),
+      pool_(pool),
+      dbvt_(dynamic_cast<btDbvtBroadphase*>(broadphase)) {}
 
 bool PooledDynamicsWorld::parallel() const { return pool_ && pool_->size() > 1; }
 
@@ -59,7 +62,7 @@ void PooledDynamicsWorld::predict_bodies(void* self, int begin, int end, int wor
       w.createPredictiveContactsInternal(&w.m_nonStaticRigidBodies[i], 1, w.dt_);
     }
   }
-  w.ccd_seen_[static_cast<size_t>(worker)] = ccd ? 1 : 0;
+  if (ccd) w.ccd_seen_[static_cast<size_t>(worker)] = 1;  // a worker may run several chunks
 }
 
 void PooledDynamicsWorld::integrate_bodies(void* self, int begin, int end, int worker) {
@@ -225,7 +228,24 @@ void PooledDynamicsWorld::updateAabbs() {
   aabbs_.resize(n);
   pool_->run(n, &aabb_objects, this);
   btBroadphaseInterface* bp = m_broadphasePairCache;
+  // Cache hints for a btDbvtBroadphase (never change a result): setAabb reads and writes the
+  // proxy, its tree leaf and its two neighbours in the broadphase's stage list — four
+  // scattered lines per object, a cache miss each when the bodies' memory was last touched
+  // by another core (the pool's passes). The proxy is requested 8 objects ahead, the rest
+  // 4 ahead, once the proxy's pointers are in the cache.
+  constexpr int kProxyAhead = 8, kLinksAhead = 4;
   for (int i = 0; i < n; ++i) {
+    if (dbvt_) {
+      if (i + kProxyAhead < n && aabbs_[i + kProxyAhead].update) {
+        __builtin_prefetch(aabbs_[i + kProxyAhead].proxy, 1, 3);
+      }
+      if (i + kLinksAhead < n && aabbs_[i + kLinksAhead].update && aabbs_[i + kLinksAhead].proxy) {
+        const auto* p = static_cast<const btDbvtProxy*>(aabbs_[i + kLinksAhead].proxy);
+        __builtin_prefetch(p->leaf, 1, 3);
+        __builtin_prefetch(p->links[0], 1, 3);
+        __builtin_prefetch(p->links[1], 1, 3);
+      }
+    }
     const ObjectAabb& a = aabbs_[i];
     if (!a.update) continue;
     if (a.sane) {

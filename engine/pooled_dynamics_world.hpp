@@ -14,11 +14,12 @@
 // Serial as in Bullet: the broadphase update, the narrowphase, islands and the constraint
 // solver.
 // Why: Debian's Bullet is built without BT_THREADSAFE, so btDiscreteDynamicsWorldMt and
-// its task scheduler are not available. The pool's static partition of the bodies is the
-// same as that of the World's per-vehicle work (body i of the non-static bodies is vehicle
-// i when the vehicles were added first), so a vehicle's body stays in the cache of the core
-// that computes the vehicle's sensors and stack; with Bullet's serial loops every body moved
-// between the two cores twice per step.
+// its task scheduler are not available. The pool gives each worker the same range of items
+// in every dispatch (others' only once its own are done), the same as for the World's
+// per-vehicle work (body i of the non-static bodies is vehicle i when the vehicles were
+// added first), so a vehicle's body stays in the cache of the core that computes the
+// vehicle's sensors and stack; with Bullet's serial loops every body moved between the two
+// cores twice per step.
 // Requires: no body uses CCD (ccd motion threshold 0, the World's bodies) — the parallel
 // integration would otherwise run convex sweeps and add predictive manifolds concurrently;
 // with a CCD body or predictive manifolds the loops run serially (Bullet's own code).
@@ -74,6 +75,7 @@ class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
   };
 
   ThreadPool* pool_;
+  btDbvtBroadphase* dbvt_;  // the broadphase when it is Bullet's dynamic AABB tree (cache hints)
   btScalar dt_ = 0;  // the timestep of the stage being run
   btAlignedObjectArray<ObjectAabb> aabbs_;  // per collision object, kept between steps
   std::array<uint8_t, ThreadPool::kMaxThreads> ccd_seen_{};  // per worker, this step

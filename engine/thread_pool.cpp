@@ -37,8 +37,24 @@ ThreadPool::~ThreadPool() {
   for (std::thread& t : workers_) t.join();
 }
 
+int ThreadPool::chunk_of(int n, int T) { return std::clamp(n / (16 * std::max(T, 1)), 4, 32); }
+
+void ThreadPool::run_chunks(int self) {
+  // (published dispatch) => every chunk this thread can still take, its own range first
+  for (int k = 0; k < threads_; ++k) {
+    const int r = (self + k) % threads_;
+    Range& range = ranges_[r];
+    const int end = range.end;
+    for (int c = range.next.fetch_add(chunk_, std::memory_order_relaxed); c < end;
+         c = range.next.fetch_add(chunk_, std::memory_order_relaxed)) {
+      task_(ctx_, c, std::min(c + chunk_, end), self);
+    }
+  }
+}
+
 void ThreadPool::run(int n, Task task, void* ctx) {
-  // (n, task) => task over the static partition of [0, n); returns when all are done
+  // (n, task) => task over chunks covering [0, n) once; returns when all are done and every
+  // worker has checked out
   if (n <= 0) return;
   if (threads_ == 1) {
     task(ctx, 0, n, 0);
@@ -46,13 +62,16 @@ void ThreadPool::run(int n, Task task, void* ctx) {
   }
   task_ = task;
   ctx_ = ctx;
-  n_ = n;
+  chunk_ = chunk_of(n, threads_);
+  for (int w = 0; w < threads_; ++w) {
+    ranges_[w].next.store(begin_of(n, w, threads_), std::memory_order_relaxed);
+    ranges_[w].end = begin_of(n, w + 1, threads_);
+  }
   pending_.store(threads_ - 1, std::memory_order_relaxed);
-  epoch_.fetch_add(1, std::memory_order_release);  // publishes task_, ctx_, n_, pending_
+  epoch_.fetch_add(1, std::memory_order_release);  // publishes the task, ranges, pending_
   epoch_.notify_all();
-  const int end0 = begin_of(n, 1, threads_);
-  if (end0 > 0) task(ctx, 0, end0, 0);
-  // wait for the others: spin, then sleep on pending_
+  run_chunks(0);
+  // wait for the others to check out: spin, then sleep on pending_
   for (int i = 0; i < kSpinIterations; ++i) {
     if (pending_.load(std::memory_order_acquire) == 0) return;
     cpu_relax();
@@ -79,10 +98,7 @@ void ThreadPool::worker_main(int w) {
     }
     seen = now;
     if (stop_.load(std::memory_order_relaxed)) return;
-    const int n = n_;
-    const int begin = begin_of(n, w, threads_);
-    const int end = begin_of(n, w + 1, threads_);
-    if (end > begin) task_(ctx_, begin, end, w);
+    run_chunks(w);
     if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) pending_.notify_one();
   }
 }

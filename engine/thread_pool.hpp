@@ -1,21 +1,26 @@
 #pragma once
 // ThreadPool: a small fixed pool of persistent workers for the World's per-vehicle work.
-// (n items, task) => task(ctx, begin, end, worker) on a static partition of [0, n)
+// (n items, task) => task(ctx, begin, end, worker) over chunks that cover [0, n) once
 //
-// Partition: worker w of T runs items [n·w/T, n·(w+1)/T) — the same split every time, so
-// which item runs on which worker never depends on scheduling (results are independent of
-// timing as long as tasks on different items touch disjoint data). The calling thread is
-// worker 0; T − 1 threads are started once and live as long as the pool.
+// Partition: worker w of T owns items [n·w/T, n·(w+1)/T) and runs them in order, a chunk
+// at a time; a worker that has finished its own items takes the remaining chunks of the
+// others (in worker order), so that a worker that wakes late, is preempted, or got the
+// slower items does not hold up the dispatch. Without such delays every item runs on its
+// owner (body i and vehicle i on the same core, dispatch after dispatch). Results never
+// depend on who runs an item as long as tasks on different items touch disjoint data and
+// use `worker` only for per-thread scratch or counters that are merged order-free
+// (sums, ORs).
 // Dispatch: the caller publishes the task and bumps an epoch; workers spin briefly, then
-// sleep on the epoch (std::atomic::wait, a futex on Linux); the caller runs its own share
-// and waits until every worker has finished (spin, then sleep). No allocation and no lock
-// per dispatch. Why not Bullet's btITaskScheduler / std::async / OpenMP: Debian's Bullet is
-// built without BT_THREADSAFE, std::async allocates per call, and OpenMP's dynamic
-// schedules would have to be pinned to static anyway; a dozen lines of atomics do it.
+// sleep on the epoch (std::atomic::wait, a futex on Linux); the caller runs its share (and
+// any left by the others) and waits until every worker has checked out of the dispatch
+// (spin, then sleep), so no worker can still be reading it when the next one is published.
+// No allocation and no lock per dispatch; one atomic add per chunk. Why not Bullet's
+// btITaskScheduler / std::async / OpenMP: Debian's Bullet is built without BT_THREADSAFE,
+// std::async allocates per call, and OpenMP's schedules do not keep items on their owner.
 //
 // Thread-safety: run() is called by one thread at a time (the World's owner); tasks must
 // not throw (an exception in a worker terminates the process) and must not call run().
-// With T = 1 no thread is started and run() calls the task inline.
+// With T = 1 no thread is started and run() calls the task inline, once, on [0, n).
 #include <atomic>
 #include <cstdint>
 #include <thread>
@@ -38,22 +43,32 @@ class ThreadPool {
 
   int size() const { return threads_; }
 
-  // Runs task over [0, n) on every worker (static partition, see above) and returns when
+  // Runs task over [0, n) (each item exactly once, in chunks, see above) and returns when
   // all have finished. n <= 0 returns at once.
   void run(int n, Task task, void* ctx);
 
-  // Worker w's items of n on T workers (the partition run() uses).
+  // First item that worker w of T owns out of n.
   static int begin_of(int n, int w, int T) { return static_cast<int>(static_cast<int64_t>(n) * w / T); }
+  // Items per chunk for n items on T workers: about 16 chunks per owner, 4 to 32 items
+  // (small enough to even out, large enough for one atomic add to be noise).
+  static int chunk_of(int n, int T);
 
  private:
   void worker_main(int w);
+  void run_chunks(int self);  // own chunks, then the others' that are left
+
+  struct alignas(64) Range {  // worker w's items of the current dispatch (own cache line)
+    std::atomic<int> next{0};  // first item not yet taken
+    int end = 0;
+  };
 
   int threads_ = 1;
   std::vector<std::thread> workers_;
   // published by run() before the epoch is bumped (release), read after (acquire)
   Task task_ = nullptr;
   void* ctx_ = nullptr;
-  int n_ = 0;
+  int chunk_ = 1;
+  Range ranges_[kMaxThreads];
   std::atomic<uint32_t> epoch_{0};    // incremented once per dispatch (and at shutdown)
   std::atomic<int> pending_{0};       // workers (excluding the caller) still running
   std::atomic<bool> stop_{false};

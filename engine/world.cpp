@@ -52,8 +52,6 @@ bool is_rotation(const Mat3& R) {
          R.determinant() > 0.0;
 }
 
-Mat3 inertia_of(const VehicleParams& p) { return p.inertia_diag_kgm2.asDiagonal(); }
-
 // (R_WH = R_WH_of(R_WB), F_W, τ_B) => the wrench with F_H = R_z(ψ)ᵀ F_W
 TruthWrench make_truth(const Mat3& R_WH, const Vec3& F_W, const Vec3& tau_B) {
   TruthWrench w;
@@ -1177,11 +1175,13 @@ void World::pre_step_forces(VehicleSlot& s, double t) const {
 
 void World::pre_update_slots(int begin, int end, bool state, bool forces) {
   // (slots [begin, end)) => pre-step state and/or forces, one vehicle at a time, with the
-  // cache hints for the vehicles coming up (a slot two ahead, its parts one ahead)
+  // cache hints for the vehicles coming up (a slot two ahead, its parts one ahead; past
+  // `end` too: the pool hands this thread the next chunk of its range next)
   const double t = time_s();
+  const int n = static_cast<int>(vehicles_.size());
   for (int vi = begin; vi < end; ++vi) {
-    if (vi + 2 < end) prefetch_vehicle_slot(*vehicles_[static_cast<size_t>(vi + 2)], false);
-    if (vi + 1 < end) prefetch_vehicle_parts(*vehicles_[static_cast<size_t>(vi + 1)], false);
+    if (vi + 2 < n) prefetch_vehicle_slot(*vehicles_[static_cast<size_t>(vi + 2)], false);
+    if (vi + 1 < n) prefetch_vehicle_parts(*vehicles_[static_cast<size_t>(vi + 1)], false);
     VehicleSlot& s = *vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;
     if (state) pre_step_state(s);
@@ -1302,7 +1302,7 @@ void World::post_update() {
     }
   }
 
-  // 2. vehicles (parallel, static partition by slot): truth, ring, sensors, stack
+  // 2. vehicles (parallel, each slot on one thread): truth, ring, sensors, stack
   const Clock::time_point t_vehicles = profile_step_ ? Clock::now() : Clock::time_point{};
   if (profile_step_) profile_[WorldStage::Contacts] += ns_between(t_contacts, t_vehicles);
   impl_->pool.run(static_cast<int>(vehicles_.size()), &World::post_update_vehicles, this);
@@ -1403,10 +1403,11 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
   World& w = *static_cast<World*>(world);
   WorkerProfile* prof = w.profile_step_ ? &w.worker_profiles_[static_cast<size_t>(worker)] : nullptr;
   const double t = w.time_s();
+  const int n = static_cast<int>(w.vehicles_.size());  // hints past `end`: see pre_update_slots
   for (int vi = begin; vi < end; ++vi) {
-    if (vi + 3 < end) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
-    if (vi + 2 < end) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_);
-    if (vi + 1 < end) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)]);
+    if (vi + 3 < n) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
+    if (vi + 2 < n) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_);
+    if (vi + 1 < n) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)]);
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;
     w.post_update_vehicle(s, t, prof);
@@ -1451,13 +1452,14 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
   const Vec3 thrust_W = s.R0.col(2) * s.rotor.thrust_N;
   const Vec3 a_W = g_W + (thrust_W + F_phys_W) / P.mass_kg;
   const Vec3 w0_B = s.R0.transpose() * s.w0_W;
-  const Mat3 I_t = inertia_of(P);
-  const Mat3 I_n = inertia_of(N);
-  const Vec3 wdot_B = I_t.inverse() * (s.rotor.torque_B_Nm + tau_phys_B - w0_B.cross(I_t * w0_B));
+  // Euler's equations with the diagonal inertias (VehicleParams::inertia_diag_kgm2)
+  const Vec3& I_t = P.inertia_diag_kgm2;
+  const Vec3& I_n = N.inertia_diag_kgm2;
+  const Vec3 wdot_B = (s.rotor.torque_B_Nm + tau_phys_B - w0_B.cross(I_t.cwiseProduct(w0_B))).cwiseQuotient(I_t);
   sn.a_W_mps2 = a_W;
   sn.omega_dot_B_radps2 = wdot_B;
   const Vec3 F_ext_W = N.mass_kg * a_W + N.mass_kg * N.gravity_mps2 * Vec3::UnitZ() - thrust_W;
-  const Vec3 tau_ext_B = I_n * wdot_B + w0_B.cross(I_n * w0_B) - s.rotor.torque_B_Nm;
+  const Vec3 tau_ext_B = I_n.cwiseProduct(wdot_B) + w0_B.cross(I_n.cwiseProduct(w0_B)) - s.rotor.torque_B_Nm;
   const Mat3 R_WH0 = R_WH_of(s.R0);  // one yaw for the four (atan2, sin, cos)
   sn.ext_true = make_truth(R_WH0, F_ext_W, tau_ext_B);
   sn.int_true = make_truth(R_WH0, s.F_int_W, s.tau_int_B);

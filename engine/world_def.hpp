@@ -65,7 +65,8 @@ struct WorldDef {
   // Threads for the per-vehicle work of a step (ring model, ground truth, sensors,
   // estimator, stack) — engine/thread_pool.hpp; the Bullet step and everything that reads
   // Bullet's contacts stay on the calling thread. Results are bit-identical for any count
-  // (static partition by vehicle slot, disjoint per-vehicle data). 1: no thread is started.
+  // (disjoint per-vehicle data; which thread runs a vehicle never matters). 1: no thread
+  // is started.
   int threads = 1;
 };
 

@@ -41,8 +41,22 @@ inline Mat3 R_from_rpy(double roll_rad, double pitch_rad, double yaw_rad) {
 // yaw ψ of R_B^W in the Z-Y-X convention of eq. 2
 inline double yaw_of(const Mat3& R_WB) { return std::atan2(R_WB(1, 0), R_WB(0, 0)); }
 
-// R_H^W = R_z(ψ): the horizontal frame shares W's z axis, turned by yaw only (paper §2)
-inline Mat3 R_WH_of(const Mat3& R_WB) { return Rz(yaw_of(R_WB)); }
+// R_H^W = R_z(ψ): the horizontal frame shares W's z axis, turned by yaw only (paper §2).
+// cos ψ and sin ψ are x/h and y/h of the body x axis' horizontal part (x, y) = (R_00, R_10),
+// h = √(x² + y²): the same matrix as Rz(yaw_of(R_WB)) to rounding, without atan2, sin and
+// cos (it runs several times per vehicle and step). h = 0 (x axis vertical) gives ψ = 0,
+// as atan2(0, 0) does; a NaN in R_WB gives a NaN matrix.
+inline Mat3 R_WH_of(const Mat3& R_WB) {
+  const double x = R_WB(0, 0), y = R_WB(1, 0);
+  const double h = std::sqrt(x * x + y * y);
+  const double c = h > 0.0 ? x / h : (h == 0.0 ? 1.0 : h);
+  const double s = h > 0.0 ? y / h : (h == 0.0 ? 0.0 : h);
+  Mat3 R;
+  R << c, -s, 0.0,  //
+      s, c, 0.0,    //
+      0.0, 0.0, 1.0;
+  return R;
+}
 
 // R_B^H = R_z(ψ)^T R_B^W = R_y(θ) R_x(φ)
 inline Mat3 R_HB_of(const Mat3& R_WB) { return R_WH_of(R_WB).transpose() * R_WB; }

@@ -1,8 +1,8 @@
 // Parallel stepping: the World's per-vehicle work on its thread pool gives bit-identical
-// results for any thread count, and the pool's static partition is what it claims.
-//  - ThreadPool: every item visited exactly once per dispatch, by the worker the static
-//    partition names, over thousands of back-to-back dispatches (a missed wake-up or a
-//    stale epoch would lose or repeat items).
+// results for any thread count, and the pool's partition is what it claims.
+//  - ThreadPool: every item visited exactly once per dispatch, in chunks that lie in one
+//    owner's range, over thousands of back-to-back dispatches (a missed wake-up or a stale
+//    epoch would lose or repeat items); a held-up worker's chunks are taken by the other.
 //  - A crowded stress world (hovering, circling and crossing vehicles that bump, avatars
 //    pushing, impacting and pulling) stepped with 1, 2 and 3 threads: the telemetry hash
 //    (every deterministic signal at every telemetry tick, plus every event) and the world
@@ -17,7 +17,9 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <thread>
 #include <vector>
 
 #include "engine/stress_world.hpp"
@@ -31,24 +33,32 @@ namespace {
 
 struct VisitLog {
   std::vector<std::atomic<int>> visits;
-  std::vector<std::atomic<int>> worker;
-  std::atomic<int> bad_worker{0};
+  std::atomic<int> bad_chunk{0};   // a call not inside one owner's range, or too long
+  std::atomic<int> bad_worker{0};  // a worker index used by two threads
+  std::vector<std::atomic<std::thread::id>> thread_of_worker;
   int threads = 1;
-  explicit VisitLog(int n, int t) : visits(static_cast<size_t>(n)), worker(static_cast<size_t>(n)), threads(t) {}
+  explicit VisitLog(int n, int t)
+      : visits(static_cast<size_t>(n)), thread_of_worker(static_cast<size_t>(t)), threads(t) {}
 };
 
 void visit(void* ctx, int begin, int end, int w) {
   auto& log = *static_cast<VisitLog*>(ctx);
   const int n = static_cast<int>(log.visits.size());
-  if (begin != ThreadPool::begin_of(n, w, log.threads) || end != ThreadPool::begin_of(n, w + 1, log.threads))
+  // a call covers part of one owner's range, at most one chunk (all of it with 1 thread)
+  int owner = 0;
+  while (owner + 1 < log.threads && begin >= ThreadPool::begin_of(n, owner + 1, log.threads)) ++owner;
+  const int max_len = log.threads == 1 ? n : ThreadPool::chunk_of(n, log.threads);
+  if (!(begin < end && end <= ThreadPool::begin_of(n, owner + 1, log.threads) && end - begin <= max_len))
+    log.bad_chunk.fetch_add(1);
+  // `worker` names the calling thread (per-thread scratch relies on it)
+  std::thread::id expected{};
+  auto& slot = log.thread_of_worker[static_cast<size_t>(w)];
+  if (!slot.compare_exchange_strong(expected, std::this_thread::get_id()) && expected != std::this_thread::get_id())
     log.bad_worker.fetch_add(1);
-  for (int i = begin; i < end; ++i) {
-    log.visits[static_cast<size_t>(i)].fetch_add(1);
-    log.worker[static_cast<size_t>(i)].store(w);
-  }
+  for (int i = begin; i < end; ++i) log.visits[static_cast<size_t>(i)].fetch_add(1);
 }
 
-TEST(ThreadPool, StaticPartitionVisitsEveryItemOnceOnItsWorker) {
+TEST(ThreadPool, EveryItemOnceInChunksOfOneOwner) {
   for (int threads = 1; threads <= 4; ++threads) {
     ThreadPool pool(threads);
     ASSERT_EQ(pool.size(), threads);
@@ -56,16 +66,53 @@ TEST(ThreadPool, StaticPartitionVisitsEveryItemOnceOnItsWorker) {
       VisitLog log(n, threads);
       const int rounds = n > 100 ? 20 : 200;
       for (int r = 0; r < rounds; ++r) pool.run(n, &visit, &log);
+      EXPECT_EQ(log.bad_chunk.load(), 0) << threads << " threads, n = " << n;
       EXPECT_EQ(log.bad_worker.load(), 0) << threads << " threads, n = " << n;
       for (int i = 0; i < n; ++i) {
         ASSERT_EQ(log.visits[static_cast<size_t>(i)].load(), rounds) << "item " << i << " of " << n;
-        // the worker is a pure function of (i, n, T)
-        const int w = log.worker[static_cast<size_t>(i)].load();
-        EXPECT_GE(i, ThreadPool::begin_of(n, w, threads));
-        EXPECT_LT(i, ThreadPool::begin_of(n, w + 1, threads));
       }
     }
   }
+}
+
+// Worker 1's first item waits until the last item (also worker 1's, in a later chunk) has
+// run: only another thread taking worker 1's remaining chunks can release it. Without that
+// the dispatch never ends; the wait gives up after 20 s so that the test fails instead.
+struct HeldUp {
+  int n = 0;
+  int held = 0;  // worker 1's first item
+  std::atomic<bool> last_done{false};
+  std::atomic<bool> gave_up{false};
+  std::atomic<int> done{0};
+};
+
+void held_up(void* ctx, int begin, int end, int /*worker*/) {
+  auto& h = *static_cast<HeldUp*>(ctx);
+  for (int i = begin; i < end; ++i) {
+    if (i == h.held) {
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+      while (!h.last_done.load()) {
+        if (std::chrono::steady_clock::now() > give_up) {
+          h.gave_up.store(true);
+          break;
+        }
+        std::this_thread::yield();
+      }
+    }
+    if (i == h.n - 1) h.last_done.store(true);
+    h.done.fetch_add(1);
+  }
+}
+
+TEST(ThreadPool, AnIdleWorkerTakesTheChunksOfAHeldUpOne) {
+  ThreadPool pool(2);
+  HeldUp h;
+  h.n = 1000;
+  h.held = ThreadPool::begin_of(h.n, 1, 2);
+  ASSERT_LT(ThreadPool::chunk_of(h.n, 2), h.n - 1 - h.held) << "the last item must be in another chunk";
+  pool.run(h.n, &held_up, &h);
+  EXPECT_FALSE(h.gave_up.load()) << "worker 1's chunks were left to worker 1";
+  EXPECT_EQ(h.done.load(), h.n);
 }
 
 TEST(ThreadPool, ClampsThreadCount) {

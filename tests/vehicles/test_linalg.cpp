@@ -1,0 +1,52 @@
+// linalg.hpp: the frame helpers against their definitions (paper eq. 2, §2).
+#include "vehicles/linalg.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+namespace phui {
+namespace {
+
+TEST(Linalg, HorizontalFrameIsTheYawRotationOfTheBodyFrame) {
+  // R_WH_of (no trigonometry) against its definition Rz(yaw_of(R)), for rotations of any
+  // attitude; both are rotations, so they agree to a few rounding errors of 1
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double worst = 0.0;
+  for (int k = 0; k < 10000; ++k) {
+    const double roll = kPi * u(rng);
+    const double pitch = 0.5 * kPi * u(rng);
+    const double yaw = kPi * u(rng);
+    const Mat3 R = R_from_rpy(roll, pitch, yaw);
+    const Mat3 H = R_WH_of(R);
+    worst = std::max(worst, (H - Rz(yaw_of(R))).cwiseAbs().maxCoeff());
+    // R_HB = R_WHᵀ R_WB has no yaw left: its x axis lies in the x-z plane of H
+    EXPECT_NEAR(R_HB_of(R)(1, 0), 0.0, 1e-14);
+  }
+  EXPECT_LT(worst, 8.0 * std::numeric_limits<double>::epsilon());
+}
+
+TEST(Linalg, HorizontalFrameOfAVerticalBodyXAxisIsW) {
+  // pitch ±90°: the body x axis is vertical, yaw is undefined; atan2(0, 0) = 0 gives H = W
+  const Mat3 R = R_from_rpy(0.0, 0.5 * kPi, 0.0);
+  Mat3 Rv = R;
+  Rv(0, 0) = 0.0;
+  Rv(1, 0) = 0.0;
+  EXPECT_EQ(R_WH_of(Rv), Mat3::Identity());
+  EXPECT_EQ(Rz(yaw_of(Rv)), Mat3::Identity());
+}
+
+TEST(Linalg, HorizontalFrameOfANonFiniteAttitudeIsNonFinite) {
+  // a NaN must not turn into a valid frame (the stack's NaN checks rely on it)
+  Mat3 R = Mat3::Identity();
+  R(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(R_WH_of(R).allFinite());
+  R(0, 0) = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(R_WH_of(R).allFinite());
+}
+
+}  // namespace
+}  // namespace phui
