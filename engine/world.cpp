@@ -1493,7 +1493,14 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
   }
   mark(WorldStage::Ring);
 
-  // sensors: (truth) => samples => state estimate
+  // sensors: (truth) => samples => state estimate (the mocap steps first, so that the
+  // estimator's update memory is requested while the IMU sample is processed; the
+  // estimator sees the IMU sample before the poses, as always)
+  if (s.mocap) {
+    s.mocap->step(t, sn.p_W_m, sn.R_WB);
+    if (!s.mocap->delivered().empty()) s.estimator->prefetch_update();
+    mark(WorldStage::Sensors);
+  }
   if (s.imu) {
     ImuSample imu;
     // the IMU model adds g_imu e3; give it a_W − g_W − g_imu e3 so that it measures the
@@ -1505,8 +1512,6 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
     mark(WorldStage::Estimator);
   }
   if (s.mocap) {
-    s.mocap->step(t, sn.p_W_m, sn.R_WB);
-    mark(WorldStage::Sensors);
     for (const PoseSample& ps : s.mocap->delivered()) s.estimator->on_pose(ps);
     mark(WorldStage::Estimator);
   }

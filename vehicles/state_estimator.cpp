@@ -15,6 +15,10 @@ constexpr double kMaxAbsInput = 1e6;  // larger sensor values are implausible: r
 
 std::string got(double x) { return " (got " + std::to_string(x) + ")"; }
 
+size_t bytes_between(const void* a, const void* b) {
+  return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
+}
+
 // Exp: so(3) → SO(3), Rodrigues: R = I + a [θ]× + b [θ]×², a = sin|θ| / |θ|,
 // b = (1 − cos|θ|) / |θ|². Below |θ| = 0.01 rad (every IMU interval: 1 ms at < 10 rad/s)
 // a and b come from their Taylor series, whose first omitted terms (|θ|⁸/9!, |θ|⁸/10!)
@@ -346,15 +350,18 @@ void StateEstimator::filter_outputs(const ImuSample& s, double dt) {
 // ---- inputs -----------------------------------------------------------------------------
 
 void StateEstimator::prefetch_state() const {
-  auto bytes = [](const void* a, const void* b) {
-    return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
-  };
-  prefetch(this, bytes(this, &buf_));
-  prefetch(&buf_head_, bytes(&buf_head_, this + 1));
+  prefetch(this, bytes_between(this, &core_.p));
+  if (params_.mode == EstimatorMode::PassThrough) prefetch_object(&truth_);
 }
 
 void StateEstimator::prefetch_buffer() const {
   prefetch_object(&buf_[(buf_head_ + buf_size_) % kEstimatorImuBuffer]);
+  if (buf_size_ > 0) prefetch_object(&buf(0));
+}
+
+void StateEstimator::prefetch_update() const {
+  prefetch(&core_.p, bytes_between(&core_.p, &core_ + 1));
+  for (int i = 1; i < buf_size_; ++i) prefetch_object(&buf(i));
 }
 
 void StateEstimator::on_imu(const ImuSample& s) {

@@ -147,11 +147,15 @@ class StateEstimator {
   const StateEstimatorStats& stats() const { return stats_; }
   const StateEstimatorParams& params() const { return params_; }
 
-  // Cache hints (never change a result): prefetch_state() asks for everything but the IMU
-  // ring buffer (parameters, filter core, output, bookkeeping); prefetch_buffer(), once
-  // that is in cache, for the buffer slot the next IMU sample goes to.
+  // Cache hints (never change a result): prefetch_state() asks for what every IMU sample
+  // touches (parameters, output, bookkeeping, the core's time and biases; the truth in
+  // PassThrough); prefetch_buffer(), once that is in cache, for the buffer slot the next
+  // IMU sample goes to and the oldest one; prefetch_update(), once that is in cache, for
+  // what a pose arriving now touches besides: the core's mean and covariance and the
+  // buffered samples.
   void prefetch_state() const;
   void prefetch_buffer() const;
+  void prefetch_update() const;
 
  private:
   using Mat9 = Eigen::Matrix<double, 9, 9>;
@@ -171,13 +175,15 @@ class StateEstimator {
     Mat3 Phi_tt = Mat3::Identity(), Phi_tb = Mat3::Zero();
   };
   struct Core {  // the delayed filter: mean at time t, covariance at t − pending.T
+    // read for every IMU sample (the output's propagation uses the biases)
     double t = 0.0;
-    Vec3 p = Vec3::Zero(), v = Vec3::Zero(), b_a = Vec3::Zero();
-    Mat9 P_t = Mat9::Zero();  // (p, v, b_a)
+    Vec3 b_a = Vec3::Zero(), b_g = Vec3::Zero();
+    Input u;  // IMU input at t
+    // read when the core moves (poses, a full buffer): prefetch_update()
+    Vec3 p = Vec3::Zero(), v = Vec3::Zero();
     Mat3 R = Mat3::Identity();
-    Vec3 b_g = Vec3::Zero();
+    Mat9 P_t = Mat9::Zero();  // (p, v, b_a)
     Mat6 P_r = Mat6::Zero();  // (δθ, b_g)
-    Input u;                  // IMU input at t
     Pending pending;
   };
   struct Output {  // mean only, at the newest IMU time
@@ -203,24 +209,25 @@ class StateEstimator {
 
   const ImuSample& buf(int i) const { return buf_[(buf_head_ + i) % kEstimatorImuBuffer]; }
 
+  // Layout: what every IMU sample and estimate touches first (prefetch_state), up to the
+  // core's head; the rest of the core (prefetch_update), the PassThrough truth, the buffer.
   StateEstimatorParams params_;
   bool initialized_ = false;
-  Core core_;
-  Output out_;
-  std::array<ImuSample, kEstimatorImuBuffer> buf_{};
+  bool have_imu_ = false;
+  bool lp_started_ = false;
+  bool have_truth_ = false;
   int buf_head_ = 0;
   int buf_size_ = 0;
-  bool have_imu_ = false;
-  ImuSample last_imu_;           // newest accepted IMU sample
   double last_pose_t_s_ = -1e300;  // capture time of the newest accepted pose
+  ImuSample last_imu_;             // newest accepted IMU sample
+  Output out_;
   // optional low-passed outputs
   Vec3 omega_lp_ = Vec3::Zero();
   Vec3 accel_lp_ = Vec3::Zero();
-  bool lp_started_ = false;
-  // PassThrough
-  StateEstimate truth_;
-  bool have_truth_ = false;
   StateEstimatorStats stats_;
+  Core core_;
+  StateEstimate truth_;  // PassThrough
+  std::array<ImuSample, kEstimatorImuBuffer> buf_{};
 };
 
 }  // namespace phui
