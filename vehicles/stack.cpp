@@ -23,7 +23,8 @@
 // interval), or with ObserverParams::use_measured_wrench the mean of the previous and the
 // current Measurement::applied when the backend provides it.
 // split_solve_time_us is wall-clock time (std::chrono::steady_clock) around the splitter
-// call only: it is the one non-deterministic output and must stay out of any hash.
+// call only (0 when no sensor is active: nothing is solved): it is the one
+// non-deterministic output and must stay out of any hash.
 // Profiling (set_stage_times): with an accumulator set, each stage's steady_clock time is
 // added to it; nothing else changes (off by default; read only by profilers, never hashed).
 // No heap allocation in step().
@@ -102,9 +103,9 @@ struct Stack::Impl {
   double thrust_achievable_N = 0.0;    // (ρ, τ) the current command produces (mixer output)
   Vec3 torque_achievable_B_Nm = Vec3::Zero();
   AppliedWrench applied_prev;
-  bool have_pose = false;              // last_p/last_yaw hold a measured pose
+  bool have_pose = false;              // last_p/last_R hold a measured pose
   Vec3 last_p_W_m = Vec3::Zero();
-  double last_yaw_rad = 0.0;
+  Mat3 last_R_WB = Mat3::Identity();   // its yaw is taken when needed (set_trajectory)
   StackStageTimes* stage_times = nullptr;  // profiling hook (set_stage_times)
 
   explicit Impl(const VehicleParams& p) : params(p), mixer(make_mixer_model(p)) {}
@@ -144,7 +145,7 @@ struct Stack::Impl {
     initialised = true;
     have_pose = true;
     last_p_W_m = m.p_W_m;
-    last_yaw_rad = yaw_of(m.R_WB);
+    last_R_WB = m.R_WB;
   }
 
   const Command& step(const Measurement& m, double dt_s) {
@@ -162,8 +163,7 @@ struct Stack::Impl {
     clock.tick();
     uint32_t flags = 0;
     tel.t_s = m.t_s;
-    const double yaw = yaw_of(m.R_WB);
-    const Mat3 R_HB = Rz(yaw).transpose() * m.R_WB;  // R_B^H = R_z(ψ)ᵀ R_B^W
+    const Mat3 R_HB = R_HB_of(m.R_WB);  // R_B^H = R_z(ψ)ᵀ R_B^W
 
     // 1. residual observer (§5.1)
     const ObserverInput obs_in = observer_input(m);
@@ -176,7 +176,7 @@ struct Stack::Impl {
       }
       have_pose = true;
       last_p_W_m = m.p_W_m;
-      last_yaw_rad = yaw;
+      last_R_WB = m.R_WB;
     } else {
       flags |= kFlagPoseInvalid;
       observer_needs_anchor = true;
@@ -197,10 +197,15 @@ struct Stack::Impl {
       split_in.level[split_in.n_active] = m.ring[i].level;
       ++split_in.n_active;
     }
-    const auto t0 = std::chrono::steady_clock::now();
-    tel.split = split_wrench(params.ring, params.splitter, split_in);
-    const auto t1 = std::chrono::steady_clock::now();
-    tel.split_solve_time_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
+    if (split_in.n_active == 0) {  // nothing pressed: no problem to solve, nothing to time
+      tel.split = split_wrench(params.ring, params.splitter, split_in);
+      tel.split_solve_time_us = 0.0;
+    } else {
+      const auto t0 = std::chrono::steady_clock::now();
+      tel.split = split_wrench(params.ring, params.splitter, split_in);
+      const auto t1 = std::chrono::steady_clock::now();
+      tel.split_solve_time_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
+    }
     if (tel.split.status == SplitStatus::Degenerate || tel.split.status == SplitStatus::SolverFailure)
       flags |= kFlagSplitFallback;
     Vec3 F_int_B = Vec3::Zero();
@@ -307,7 +312,7 @@ void Stack::set_trajectory(const TrajectorySpec& spec, double t_now_s) {
     // on the ground / disarmed: start from where the vehicle is, at rest
     DesiredState start;
     start.p_W_m = s.last_p_W_m;
-    start.yaw_rad = s.last_yaw_rad;
+    start.yaw_rad = yaw_of(s.last_R_WB);
     s.trajectory.set_from(spec, t_now_s, start);
   } else {
     s.trajectory.set(spec, t_now_s);

@@ -31,7 +31,7 @@ struct StackTelemetry {
 
   // 2. wrench split (§5.2)
   SplitResult split;
-  double split_solve_time_us = 0.0;  // wall-clock, NOT part of deterministic output
+  double split_solve_time_us = 0.0;  // wall-clock (0: nothing pressed), NOT deterministic output
   Vec3 F_int_W = Vec3::Zero();       // Σ R_B^W F̂_int_i^B (eq. 38 input)
   Vec3 F_dis_W = Vec3::Zero();       // R_B^W F̂_dis^B (feedforward, eq. 41)
 
