@@ -72,6 +72,7 @@ MotionCapture::MotionCapture(const MocapParams& params, uint64_t seed)
     throw std::invalid_argument(err);
   }
   period_s_ = 1.0 / params_.rate_Hz;
+  start_time_s_ = params_.start_time_s;
   for (const TimeWindow& w : params_.dropout_windows) windows_[n_windows_++] = w;
   // random dropout process: no dropout yet, first start one exponential gap after t0
   drop_start_s_ = drop_end_s_ = params_.start_time_s;
@@ -110,17 +111,20 @@ size_t bytes_between(const void* a, const void* b) {
 }  // namespace
 
 void MotionCapture::prefetch_state() const {
-  // (this) => the lines of its scalar state requested (addresses only, no reads)
-  phui::prefetch(this, bytes_between(this, &windows_));
-  phui::prefetch(&n_windows_, bytes_between(&n_windows_, &queue_));
-  phui::prefetch(&delivered_[0], 2 * sizeof(PoseSample));
-  phui::prefetch(&n_delivered_, bytes_between(&n_delivered_, this + 1));
+  // (this) => the lines every step reads requested (addresses only, no reads)
+  prefetch(this, bytes_between(this, &params_));
 }
 
-void MotionCapture::prefetch_queue() const {
-  // (queue head and size) => the entry delivered next and the one captured next
-  phui::prefetch(&queue_[static_cast<size_t>(queue_head_)], sizeof(Pending));
-  phui::prefetch(&queue_[static_cast<size_t>((queue_head_ + queue_size_) % kMocapQueueCapacity)], sizeof(Pending));
+void MotionCapture::prefetch_step(double t_s) const {
+  // (the head in cache, the step's time) => the lines that step will read besides
+  if (t_s + kTimeEps_s >= start_time_s_ + static_cast<double>(next_slot_) * period_s_) {  // a capture
+    prefetch(&params_, bytes_between(&params_, &queue_));
+    prefetch_object(&queue_[static_cast<size_t>((queue_head_ + queue_size_) % kMocapQueueCapacity)]);
+  }
+  if (next_deliver_t_s_ <= t_s + kTimeEps_s) {  // a delivery
+    prefetch_object(&queue_[static_cast<size_t>(queue_head_)]);
+    prefetch_object(&delivered_[0]);
+  }
 }
 
 void MotionCapture::step(double t_s, const Vec3& p_W_m, const Mat3& R_WB) {
@@ -132,10 +136,10 @@ void MotionCapture::step(double t_s, const Vec3& p_W_m, const Mat3& R_WB) {
   last_t_s_ = t_s;
 
   // capture: at most one sample per step, stamped with the step's time
-  const double t_slot = params_.start_time_s + static_cast<double>(next_slot_) * period_s_;
+  const double t_slot = start_time_s_ + static_cast<double>(next_slot_) * period_s_;
   if (t_s + kTimeEps_s >= t_slot) {
     // skip every slot up to t (a coarse physics step cannot produce more than one truth)
-    next_slot_ = static_cast<int64_t>(std::floor((t_s + kTimeEps_s - params_.start_time_s) / period_s_)) + 1;
+    next_slot_ = static_cast<int64_t>(std::floor((t_s + kTimeEps_s - start_time_s_) / period_s_)) + 1;
 
     PoseSample s;
     s.t_s = t_s;
@@ -158,17 +162,19 @@ void MotionCapture::step(double t_s, const Vec3& p_W_m, const Mat3& R_WB) {
       Pending& slot = queue_[(queue_head_ + queue_size_) % kMocapQueueCapacity];
       slot.deliver_t_s = t_s + params_.latency_s;
       slot.sample = s;
+      if (queue_size_ == 0) next_deliver_t_s_ = slot.deliver_t_s;
       ++queue_size_;
       ++n_captured_;
     }
   }
 
   // delivery: everything whose transport delay has elapsed (queue is in capture order)
-  while (queue_size_ > 0 && queue_[queue_head_].deliver_t_s <= t_s + kTimeEps_s) {
+  while (next_deliver_t_s_ <= t_s + kTimeEps_s) {  // INFINITY when the queue is empty
     delivered_[n_delivered_++] = queue_[queue_head_].sample;
     queue_head_ = (queue_head_ + 1) % kMocapQueueCapacity;
     --queue_size_;
     ++n_delivered_total_;
+    next_deliver_t_s_ = queue_size_ > 0 ? queue_[queue_head_].deliver_t_s : INFINITY;
   }
 }
 

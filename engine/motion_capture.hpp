@@ -20,6 +20,7 @@
 // Deterministic given the seed; allocation-free in step(). Not thread-safe: one per vehicle.
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -88,12 +89,14 @@ class MotionCapture {
   int pending_count() const { return queue_size_; }         // captured, not yet delivered
 
   // Cache hints before step() (vehicles/prefetch.hpp), not the whole ~7 KiB of buffers;
-  // they change nothing. prefetch_state(): parameters, counters, the first delivered
-  // entries (computes addresses only: safe to call while this object is not in cache);
-  // prefetch_queue(): the queue entries step() reads next (reads the queue's head and
-  // size: call after prefetch_state() had time to land).
+  // they change nothing. prefetch_state(): what every step() reads (the clock, the next
+  // capture slot and delivery time, the queue's head; computes addresses only: safe to
+  // call while this object is not in cache); prefetch_step(t_s), once that has landed: what
+  // a step() at t_s reads besides — on a capture slot the parameters, noise and dropout
+  // state and the free queue entry, on a delivery the queue's head entry and the first
+  // delivered one (most steps do neither: 120 Hz against 1 kHz physics).
   void prefetch_state() const;
-  void prefetch_queue() const;
+  void prefetch_step(double t_s) const;
 
  private:
   struct Pending {
@@ -102,8 +105,18 @@ class MotionCapture {
   };
   void advance_random_dropouts(double t_s);
 
-  MocapParams params_;
+  // Layout: what every step() reads first (prefetch_state), captures' state next, the
+  // queue and delivery buffers last.
+  double last_t_s_ = -1e300;
   double period_s_ = 0.0;
+  double start_time_s_ = 0.0;          // params_.start_time_s
+  int64_t next_slot_ = 0;              // index k of the next capture slot
+  double next_deliver_t_s_ = std::numeric_limits<double>::infinity();  // the queue head's delivery time (INFINITY: empty)
+  int queue_head_ = 0;
+  int queue_size_ = 0;
+  int n_delivered_ = 0;
+
+  MocapParams params_;
   Rng noise_rng_;
   Rng dropout_rng_;
 
@@ -116,20 +129,13 @@ class MotionCapture {
   double drop_end_s_ = 0.0;
   double next_drop_start_s_ = 0.0;
 
-  int64_t next_slot_ = 0;  // index k of the next capture slot
-  double last_t_s_ = -1e300;
-
-  std::array<Pending, kMocapQueueCapacity> queue_{};  // ring buffer, oldest at queue_head_
-  int queue_head_ = 0;
-  int queue_size_ = 0;
-
-  std::array<PoseSample, kMocapQueueCapacity> delivered_{};
-  int n_delivered_ = 0;
-
   int64_t n_captured_ = 0;
   int64_t n_dropped_ = 0;
   int64_t n_delivered_total_ = 0;
   int64_t n_rejected_ = 0;
+
+  std::array<Pending, kMocapQueueCapacity> queue_{};  // ring buffer, oldest at queue_head_
+  std::array<PoseSample, kMocapQueueCapacity> delivered_{};
 };
 
 }  // namespace phui

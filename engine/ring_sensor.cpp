@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "vehicles/prefetch.hpp"
+
 namespace phui {
 
 RingSensor::RingSensor(const RingParams& ring) {
@@ -18,6 +20,7 @@ RingSensor::RingSensor(const RingParams& ring) {
     c.quantum_N = s.quantum_N > 0.0 ? s.quantum_N : 1.0;
     const int bits = std::clamp(s.bits, 1, 8);
     c.max_level = (1 << bits) - 1;
+    if (c.kind == SensorKind::PushButton && !(c.activation_N >= 0.0)) zero_is_idle_ = false;
   }
   reset();
 }
@@ -31,7 +34,14 @@ void RingSensor::reset() {
     ch_[i].pending_t_s = 0.0;
     reading_[i] = SensorReading{};
   }
+  idle_ = zero_is_idle_;
 }
+
+void RingSensor::prefetch_head() const {
+  prefetch(this, static_cast<size_t>(reinterpret_cast<const char*>(&ch_) - reinterpret_cast<const char*>(this)));
+}
+
+void RingSensor::prefetch_channels() const { prefetch(&ch_, static_cast<size_t>(n_) * sizeof(Channel)); }
 
 bool RingSensor::update(double t_s, const std::array<double, kMaxSensors>& f_N) {
   // sample-and-hold at the readout rate: sample k at t0 + k·period (no drift)
@@ -48,6 +58,12 @@ bool RingSensor::update(double t_s, const std::array<double, kMaxSensors>& f_N) 
     }
   }
 
+  if (idle_) {  // zero forces change nothing (see idle()): the channels are not read
+    bool any_force = false;
+    for (int i = 0; i < n_; ++i) any_force = any_force || (std::isfinite(f_N[i]) && f_N[i] > 0.0);
+    if (!any_force) return true;
+  }
+  bool idle = zero_is_idle_;
   for (int i = 0; i < n_; ++i) {
     Channel& c = ch_[i];
     const double f = std::isfinite(f_N[i]) ? std::max(0.0, f_N[i]) : 0.0;
@@ -74,6 +90,8 @@ bool RingSensor::update(double t_s, const std::array<double, kMaxSensors>& f_N) 
       c.pending = false;
     }
   }
+  for (int i = 0; i < n_; ++i) idle = idle && !reading_[i].active && !ch_[i].pending;
+  idle_ = idle;
   return true;
 }
 

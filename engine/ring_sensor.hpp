@@ -31,6 +31,17 @@ class RingSensor {
   const std::array<SensorReading, kMaxSensors>& readings() const { return reading_; }
   int n_sensors() const { return n_; }
 
+  // Nothing reported active and no change pending: an update with zero forces only
+  // advances the sampling clock (it does not read the channels). False whenever a zero
+  // force could activate a button (activation_N < 0).
+  bool idle() const { return idle_; }
+
+  // Cache hints (vehicles/prefetch.hpp; never change a result): prefetch_head() the
+  // sampling clock and readings (addresses only); prefetch_channels() the per-channel
+  // parameters and debounce state, needed unless idle() and the forces are zero.
+  void prefetch_head() const;
+  void prefetch_channels() const;
+
  private:
   struct Channel {
     SensorKind kind = SensorKind::PushButton;
@@ -43,13 +54,16 @@ class RingSensor {
     double pending_t_s = 0.0;
   };
 
+  // what every update reads first (prefetch_head), the channels last (prefetch_channels)
   int n_ = 0;
   double period_s_ = 0.0;
   bool sampled_once_ = false;
+  bool zero_is_idle_ = true;  // no push button activates at zero force
+  bool idle_ = true;
   int64_t sample_index_ = 0;  // index of the next sample after t0
   double t0_s_ = 0.0;
-  std::array<Channel, kMaxSensors> ch_{};
   std::array<SensorReading, kMaxSensors> reading_{};
+  std::array<Channel, kMaxSensors> ch_{};
 };
 
 }  // namespace phui

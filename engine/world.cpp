@@ -326,16 +326,16 @@ void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
 
 void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step) {
   // (slot, in cache) => the objects it points to requested: plant and Bullet body; for
-  // PostUpdate (of step `step`) also the ring sensor, mocap (state), IMU, estimator (all
-  // but its IMU ring buffer) and, when the step is one of the vehicle's control ticks, the
-  // stack's state and the snapshot's measurement and telemetry
+  // PostUpdate (of step `step`) also the heads of the ring sensor, mocap and estimator, the
+  // IMU and, when the step is one of the vehicle's control ticks, the stack's state and the
+  // snapshot's measurement and telemetry
   if (!s.alive) return;
   prefetch_object(s.plant.get());
   prefetch(s.body, sizeof(btRigidBody));
   if (s.wind) prefetch_object(s.wind.get());
   if (!s.disturbances.empty()) prefetch(s.disturbances.data(), s.disturbances.size() * sizeof(Disturbance));
   if (!post) return;
-  prefetch_object(s.ring_sensor.get());
+  s.ring_sensor->prefetch_head();
   if (s.mocap) s.mocap->prefetch_state();
   if (s.imu) prefetch_object(s.imu.get());
   if (s.estimator) s.estimator->prefetch_state();
@@ -345,11 +345,15 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
   }
 }
 
-void World::prefetch_vehicle_deep(const VehicleSlot& s) {
-  // (slot and its objects in cache) => what those objects point to: the mocap's queue
-  // entries and the estimator's next IMU slot (their indices are in the objects' heads)
+void World::prefetch_vehicle_deep(const VehicleSlot& s, double t_s) {
+  // (slot and its objects in cache, the step's time) => what those objects point to or
+  // need this step: the mocap's capture or delivery state and the estimator's next IMU
+  // slot (their indices and times are in the objects' heads),
+  // the ring sensor's channels when it has something to read (ring contacts this step, or
+  // a reading or debounce in progress)
   if (!s.alive) return;
-  if (s.mocap) s.mocap->prefetch_queue();
+  if (s.n_ring_F > 0 || s.ring_eager || !s.ring_sensor->idle()) s.ring_sensor->prefetch_channels();
+  if (s.mocap) s.mocap->prefetch_step(t_s);
   if (s.estimator) s.estimator->prefetch_buffer();
 }
 
@@ -1407,7 +1411,7 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
   for (int vi = begin; vi < end; ++vi) {
     if (vi + 3 < n) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
     if (vi + 2 < n) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_);
-    if (vi + 1 < n) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)]);
+    if (vi + 1 < n) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)], t);
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;
     w.post_update_vehicle(s, t, prof);

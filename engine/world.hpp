@@ -316,7 +316,7 @@ class World {
   // in cache, what those point to last (a few vehicles ahead, one level per vehicle)
   static void prefetch_vehicle_slot(const VehicleSlot& s, bool post);
   static void prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step = 0);
-  static void prefetch_vehicle_deep(const VehicleSlot& s);
+  static void prefetch_vehicle_deep(const VehicleSlot& s, double t_s);
 
   WorldDef def_;
   std::unique_ptr<Impl> impl_;  // Bullet objects

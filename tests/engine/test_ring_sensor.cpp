@@ -1,4 +1,5 @@
-// Ring sensor electronics: thresholds, hysteresis, debounce, readout rate, m-bit levels.
+// Ring sensor electronics: thresholds, hysteresis, debounce, readout rate, m-bit levels,
+// and the idle state (zero forces skip the channels only when they could change nothing).
 #include <gtest/gtest.h>
 
 #include <array>
@@ -69,6 +70,45 @@ TEST(RingSensor, DebounceRejectsShortPulses) {
     if (step(1.0) && reported < 0) reported = k - 1;
   }
   EXPECT_EQ(reported - onset, 10);
+}
+
+TEST(RingSensor, IdleOnlyWhileNothingIsReportedOrPending) {
+  RingParams ring = paper_ring(0.34, 0.5);
+  ring.readout_rate_Hz = 1000.0;
+  for (auto& p : ring.sensors) p.debounce_s = 0.003;
+  RingSensor s(ring);
+  int64_t k = 0;
+  auto step = [&](double f) {
+    s.update(0.001 * static_cast<double>(k++), force_on(4, f));
+    return s.readings()[4].active;
+  };
+  EXPECT_TRUE(s.idle());
+  EXPECT_FALSE(step(0.0));
+  EXPECT_TRUE(s.idle());
+  // a press starts a debounce: not reported yet, but no longer idle; zero force then
+  // must reach the channel to cancel it, and a new press must count from its own onset
+  EXPECT_FALSE(step(1.0));
+  EXPECT_FALSE(s.idle());
+  EXPECT_FALSE(step(0.0));
+  EXPECT_TRUE(s.idle());
+  EXPECT_FALSE(step(1.0));
+  EXPECT_FALSE(step(1.0));
+  EXPECT_FALSE(step(1.0));
+  EXPECT_TRUE(step(1.0)) << "reported 3 ms after the onset";
+  EXPECT_FALSE(s.idle());
+  // released: the release is debounced as well, then the sensor is idle again
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(step(0.0));
+  EXPECT_FALSE(step(0.0));
+  EXPECT_TRUE(s.idle());
+}
+
+TEST(RingSensor, AButtonThatZeroForceActivatesIsNeverIdle) {
+  // activation_N < 0 (possible in code, refused in files): f = 0 is above it
+  RingParams ring = paper_ring(0.34, -0.1);
+  RingSensor s(ring);
+  EXPECT_FALSE(s.idle());
+  s.update(0.0, force_on(0, 0.0));
+  for (int j = 0; j < s.n_sensors(); ++j) EXPECT_TRUE(s.readings()[j].active) << "sensor " << j + 1;
 }
 
 TEST(RingSensor, ReadoutRateHoldsBetweenSamples) {
