@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "engine/bullet_convert.hpp"
+#include "vehicles/prefetch.hpp"
 
 namespace phui {
 
@@ -93,6 +94,21 @@ RotorWrench VehiclePlant::rotor_wrench(const Vec3& p_W_m, const Mat3& R_WB, cons
   w.extra_force_W_N = R_WB * extra_F_B;
   w.extra_torque_B_Nm = extra_tau_B;
   return w;
+}
+
+void VehiclePlant::prefetch_plant() const {
+  auto bytes = [](const void* a, const void* b) {
+    return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
+  };
+  prefetch(this, bytes(this, &params_.ring));                  // mass … rotors
+  prefetch(&def_, bytes(&def_, this + 1));                     // plant options, motors
+}
+
+void VehiclePlant::prefetch_body_state() const {
+  const btRigidBody* b = body_.get();
+  prefetch(&b->getWorldTransform(), sizeof(btTransform));
+  prefetch(&b->getLinearVelocity(), sizeof(btVector3));
+  prefetch(&b->getAngularVelocity(), sizeof(btVector3));
 }
 
 Vec3 VehiclePlant::p_W_m() const { return to_eigen(body_->getWorldTransform().getOrigin()); }

@@ -82,6 +82,13 @@ class VehiclePlant {
   Vec3 v_W_mps() const;
   Vec3 omega_W_radps() const;
 
+  // Cache hints (vehicles/prefetch.hpp; never change a result; addresses only):
+  // prefetch_plant() what the motors, the rotor wrench and the truth read of this object
+  // (not the stack's parameters that VehicleParams also carries); prefetch_body_state()
+  // the body's pose and velocities (what the accessors above read).
+  void prefetch_plant() const;
+  void prefetch_body_state() const;
+
  private:
   VehicleParams params_;
   PlantDef def_;

@@ -325,13 +325,17 @@ void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
 }
 
 void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step) {
-  // (slot, in cache) => the objects it points to requested: plant and Bullet body; for
-  // PostUpdate (of step `step`) also the heads of the ring sensor, mocap and estimator, the
+  // (slot, in cache) => the objects it points to requested: plant and Bullet body (for
+  // PostUpdate its pose and velocities only); for PostUpdate (of step `step`) also the heads of the ring sensor, mocap and estimator, the
   // IMU and, when the step is one of the vehicle's control ticks, the stack's state and the
   // snapshot's measurement and telemetry
   if (!s.alive) return;
-  prefetch_object(s.plant.get());
-  prefetch(s.body, sizeof(btRigidBody));
+  s.plant->prefetch_plant();
+  if (post) {
+    s.plant->prefetch_body_state();  // the rest of the body is Bullet's, and not read again this step
+  } else {
+    prefetch(s.body, sizeof(btRigidBody));  // the Bullet step that follows reads all of it
+  }
   if (s.wind) prefetch_object(s.wind.get());
   if (!s.disturbances.empty()) prefetch(s.disturbances.data(), s.disturbances.size() * sizeof(Disturbance));
   if (!post) return;
