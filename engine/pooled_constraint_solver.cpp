@@ -47,7 +47,7 @@ void PooledConstraintSolver::convertBodies(btCollisionObject** bodies, int numBo
   m_tmpSolverBodyPool.reserve(numBodies + 1);
   m_tmpSolverBodyPool.resizeNoInitialize(numBodies);
   serial_needed_.fill(0);
-  pool_->run(numBodies, &convert_bodies, this);
+  pool_->run(numBodies, &convert_bodies, this, false);
   for (int w = 0; w < pool_->size(); ++w) {
     if (serial_needed_[static_cast<size_t>(w)]) {
       // Bullet's own numbering (it resets the companion ids and the pool first)
@@ -65,7 +65,7 @@ btScalar PooledConstraintSolver::solveGroupCacheFriendlyFinish(btCollisionObject
   if (info.m_solverMode & SOLVER_USE_WARMSTARTING) writeBackContacts(0, m_tmpSolverContactConstraintPool.size(), info);
   writeBackJoints(0, m_tmpSolverNonContactConstraintPool.size(), info);
   info_ = &info;
-  pool_->run(m_tmpSolverBodyPool.size(), &write_back_bodies, this);
+  pool_->run(m_tmpSolverBodyPool.size(), &write_back_bodies, this, false);
   m_tmpSolverContactConstraintPool.resizeNoInitialize(0);
   m_tmpSolverNonContactConstraintPool.resizeNoInitialize(0);
   m_tmpSolverContactFrictionConstraintPool.resizeNoInitialize(0);

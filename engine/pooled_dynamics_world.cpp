@@ -159,7 +159,7 @@ int PooledDynamicsWorld::stepSimulation(btScalar timeStep, int maxSubSteps, btSc
 void PooledDynamicsWorld::saveKinematicState(btScalar timeStep) {
   if (!parallel()) return btDiscreteDynamicsWorld::saveKinematicState(timeStep);
   dt_ = timeStep;
-  pool_->run(m_collisionObjects.size(), &kinematic_objects, this);
+  pool_->run(m_collisionObjects.size(), &kinematic_objects, this, false);
 }
 
 void PooledDynamicsWorld::applyGravity() {
@@ -170,14 +170,14 @@ void PooledDynamicsWorld::applyGravity() {
     gravity_pending_ = true;
     return;
   }
-  pool_->run(n_bodies(), &gravity_bodies, this);
+  pool_->run(n_bodies(), &gravity_bodies, this, false);
 }
 
 void PooledDynamicsWorld::predictUnconstraintMotion(btScalar timeStep) {
   if (!parallel()) return btDiscreteDynamicsWorld::predictUnconstraintMotion(timeStep);
   dt_ = timeStep;
   ccd_seen_.fill(0);
-  pool_->run(n_bodies(), &predict_bodies, this);
+  pool_->run(n_bodies(), &predict_bodies, this, false);
   gravity_pending_ = false;
 }
 
@@ -196,20 +196,20 @@ void PooledDynamicsWorld::integrateTransforms(btScalar timeStep) {
   // when nothing runs between them: no actions, no tick callback, and the last substep
   tail_fused_ = single_substep_ && m_actions.size() == 0 && !m_internalTickCallback;
   dt_ = timeStep;
-  pool_->run(n_bodies(), &integrate_bodies, this);
+  pool_->run(n_bodies(), &integrate_bodies, this, false);
 }
 
 void PooledDynamicsWorld::updateActivationState(btScalar timeStep) {
   if (tail_fused_) return;  // done in integrate_bodies
   if (!parallel()) return btDiscreteDynamicsWorld::updateActivationState(timeStep);
   dt_ = timeStep;
-  pool_->run(n_bodies(), &deactivate_bodies, this);
+  pool_->run(n_bodies(), &deactivate_bodies, this, false);
 }
 
 void PooledDynamicsWorld::synchronizeMotionStates() {
   if (tail_fused_) return;  // done in integrate_bodies
   if (!parallel()) return btDiscreteDynamicsWorld::synchronizeMotionStates();
-  pool_->run(n_bodies(), &motion_state_bodies, this);
+  pool_->run(n_bodies(), &motion_state_bodies, this, false);
 }
 
 void PooledDynamicsWorld::clearForces() {
@@ -218,7 +218,7 @@ void PooledDynamicsWorld::clearForces() {
     return;
   }
   if (!parallel()) return btDiscreteDynamicsWorld::clearForces();
-  pool_->run(n_bodies(), &clear_force_bodies, this);
+  pool_->run(n_bodies(), &clear_force_bodies, this, false);
 }
 
 void PooledDynamicsWorld::updateAabbs() {
@@ -226,7 +226,7 @@ void PooledDynamicsWorld::updateAabbs() {
   if (!parallel()) return btDiscreteDynamicsWorld::updateAabbs();
   const int n = m_collisionObjects.size();
   aabbs_.resize(n);
-  pool_->run(n, &aabb_objects, this);
+  pool_->run(n, &aabb_objects, this, false);
   btBroadphaseInterface* bp = m_broadphasePairCache;
   // Cache hints for a btDbvtBroadphase (never change a result): setAabb reads and writes the
   // proxy, its tree leaf and its two neighbours in the broadphase's stage list — four

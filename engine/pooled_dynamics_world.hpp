@@ -14,9 +14,9 @@
 // Serial as in Bullet: the broadphase update, the narrowphase, islands and the constraint
 // solver.
 // Why: Debian's Bullet is built without BT_THREADSAFE, so btDiscreteDynamicsWorldMt and
-// its task scheduler are not available. The pool gives each worker the same range of items
-// in every dispatch (others' only once its own are done), the same as for the World's
-// per-vehicle work (body i of the non-static bodies is vehicle i when the vehicles were
+// its task scheduler are not available. The passes do not share items between workers
+// (ThreadPool::run's share = false): each worker gets the same range of items in every
+// dispatch, the same as for the World's per-vehicle work (body i of the non-static bodies is vehicle i when the vehicles were
 // added first), so a vehicle's body stays in the cache of the core that computes the
 // vehicle's sensors and stack; with Bullet's serial loops every body moved between the two
 // cores twice per step.

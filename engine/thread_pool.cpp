@@ -37,11 +37,11 @@ ThreadPool::~ThreadPool() {
   for (std::thread& t : workers_) t.join();
 }
 
-int ThreadPool::chunk_of(int n, int T) { return std::clamp(n / (16 * std::max(T, 1)), 4, 32); }
+int ThreadPool::chunk_of(int n, int T) { return std::clamp(n / (4 * std::max(T, 1)), 8, 64); }
 
 void ThreadPool::run_chunks(int self) {
   // (published dispatch) => every chunk this thread can still take, its own range first
-  for (int k = 0; k < threads_; ++k) {
+  for (int k = 0; k < (share_ ? threads_ : 1); ++k) {
     const int r = (self + k) % threads_;
     Range& range = ranges_[r];
     const int end = range.end;
@@ -52,7 +52,7 @@ void ThreadPool::run_chunks(int self) {
   }
 }
 
-void ThreadPool::run(int n, Task task, void* ctx) {
+void ThreadPool::run(int n, Task task, void* ctx, bool share) {
   // (n, task) => task over chunks covering [0, n) once; returns when all are done and every
   // worker has checked out
   if (n <= 0) return;
@@ -63,6 +63,7 @@ void ThreadPool::run(int n, Task task, void* ctx) {
   task_ = task;
   ctx_ = ctx;
   chunk_ = chunk_of(n, threads_);
+  share_ = share;
   for (int w = 0; w < threads_; ++w) {
     ranges_[w].next.store(begin_of(n, w, threads_), std::memory_order_relaxed);
     ranges_[w].end = begin_of(n, w + 1, threads_);

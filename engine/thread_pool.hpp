@@ -3,9 +3,12 @@
 // (n items, task) => task(ctx, begin, end, worker) over chunks that cover [0, n) once
 //
 // Partition: worker w of T owns items [n·w/T, n·(w+1)/T) and runs them in order, a chunk
-// at a time; a worker that has finished its own items takes the remaining chunks of the
-// others (in worker order), so that a worker that wakes late, is preempted, or got the
-// slower items does not hold up the dispatch. Without such delays every item runs on its
+// at a time; with `share` (the default) a worker that has finished its own items takes the
+// remaining chunks of the others (in worker order), so that a worker that wakes late, is
+// preempted, or got the slower items does not hold up the dispatch. The World shares its
+// per-vehicle pass (~1 µs per item) and not the light passes (Bullet's per-body loops, the
+// pre-update): there, taking items from a late worker costs more in moving their memory
+// to the other core than it saves (measured: 7 % slower at 100 vehicles, no gain at 1000). Without such delays every item runs on its
 // owner (body i and vehicle i on the same core, dispatch after dispatch). Results never
 // depend on who runs an item as long as tasks on different items touch disjoint data and
 // use `worker` only for per-thread scratch or counters that are merged order-free
@@ -44,18 +47,21 @@ class ThreadPool {
   int size() const { return threads_; }
 
   // Runs task over [0, n) (each item exactly once, in chunks, see above) and returns when
-  // all have finished. n <= 0 returns at once.
-  void run(int n, Task task, void* ctx);
+  // all have finished. n <= 0 returns at once. share = false: every worker runs its own
+  // range only (for passes so light that taking another worker's items costs more in
+  // moving their memory between the cores than waiting for it does).
+  void run(int n, Task task, void* ctx, bool share = true);
 
   // First item that worker w of T owns out of n.
   static int begin_of(int n, int w, int T) { return static_cast<int>(static_cast<int64_t>(n) * w / T); }
-  // Items per chunk for n items on T workers: about 16 chunks per owner, 4 to 32 items
-  // (small enough to even out, large enough for one atomic add to be noise).
+  // Items per chunk for n items on T workers: about 4 chunks per owner, 8 to 64 items
+  // (small enough to even out a late worker, large enough for one atomic add and the
+  // cache hints that end at a chunk's edge to be noise).
   static int chunk_of(int n, int T);
 
  private:
   void worker_main(int w);
-  void run_chunks(int self);  // own chunks, then the others' that are left
+  void run_chunks(int self);  // own chunks, then (share_) the others' that are left
 
   struct alignas(64) Range {  // worker w's items of the current dispatch (own cache line)
     std::atomic<int> next{0};  // first item not yet taken
@@ -68,6 +74,7 @@ class ThreadPool {
   Task task_ = nullptr;
   void* ctx_ = nullptr;
   int chunk_ = 1;
+  bool share_ = true;
   Range ranges_[kMaxThreads];
   std::atomic<uint32_t> epoch_{0};    // incremented once per dispatch (and at shutdown)
   std::atomic<int> pending_{0};       // workers (excluding the caller) still running

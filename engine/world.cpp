@@ -1034,10 +1034,10 @@ void World::pre_update() {
   // nothing runs between that and the forces, so both are one pass per vehicle
   const size_t n_slots = vehicles_.size();
   if (n_avatars_ == 0) {
-    impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles, this);
+    impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles, this, false);
     return;
   }
-  impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles_state, this);
+  impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles_state, this, false);
 
   // avatars: start due actions, arm and grip forces
   for (size_t ai = 0; ai < avatars_.size(); ++ai) {
@@ -1118,7 +1118,7 @@ void World::pre_update() {
   }
 
   // vehicles: motors, rotor forces, disturbances, drag (per vehicle, on the pool)
-  impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles_forces, this);
+  impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles_forces, this, false);
 }
 
 void World::pre_step_state(VehicleSlot& s) {

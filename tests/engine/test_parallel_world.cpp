@@ -35,6 +35,7 @@ struct VisitLog {
   std::vector<std::atomic<int>> visits;
   std::atomic<int> bad_chunk{0};   // a call not inside one owner's range, or too long
   std::atomic<int> bad_worker{0};  // a worker index used by two threads
+  std::atomic<int> not_owner{0};  // a call run by another worker than the owner
   std::vector<std::atomic<std::thread::id>> thread_of_worker;
   int threads = 1;
   explicit VisitLog(int n, int t)
@@ -50,6 +51,7 @@ void visit(void* ctx, int begin, int end, int w) {
   const int max_len = log.threads == 1 ? n : ThreadPool::chunk_of(n, log.threads);
   if (!(begin < end && end <= ThreadPool::begin_of(n, owner + 1, log.threads) && end - begin <= max_len))
     log.bad_chunk.fetch_add(1);
+  if (w != owner) log.not_owner.fetch_add(1);
   // `worker` names the calling thread (per-thread scratch relies on it)
   std::thread::id expected{};
   auto& slot = log.thread_of_worker[static_cast<size_t>(w)];
@@ -59,17 +61,23 @@ void visit(void* ctx, int begin, int end, int w) {
 }
 
 TEST(ThreadPool, EveryItemOnceInChunksOfOneOwner) {
-  for (int threads = 1; threads <= 4; ++threads) {
-    ThreadPool pool(threads);
-    ASSERT_EQ(pool.size(), threads);
-    for (int n : {0, 1, 2, 3, 5, 7, 64, 1001}) {
-      VisitLog log(n, threads);
-      const int rounds = n > 100 ? 20 : 200;
-      for (int r = 0; r < rounds; ++r) pool.run(n, &visit, &log);
-      EXPECT_EQ(log.bad_chunk.load(), 0) << threads << " threads, n = " << n;
-      EXPECT_EQ(log.bad_worker.load(), 0) << threads << " threads, n = " << n;
-      for (int i = 0; i < n; ++i) {
-        ASSERT_EQ(log.visits[static_cast<size_t>(i)].load(), rounds) << "item " << i << " of " << n;
+  // share = true: any worker may run a chunk; share = false: only its owner
+  for (const bool share : {true, false}) {
+    for (int threads = 1; threads <= 4; ++threads) {
+      ThreadPool pool(threads);
+      ASSERT_EQ(pool.size(), threads);
+      for (int n : {0, 1, 2, 3, 5, 7, 64, 1001}) {
+        VisitLog log(n, threads);
+        const int rounds = n > 100 ? 20 : 200;
+        for (int r = 0; r < rounds; ++r) pool.run(n, &visit, &log, share);
+        EXPECT_EQ(log.bad_chunk.load(), 0) << threads << " threads, n = " << n;
+        EXPECT_EQ(log.bad_worker.load(), 0) << threads << " threads, n = " << n;
+        if (!share) {
+          EXPECT_EQ(log.not_owner.load(), 0) << threads << " threads, n = " << n;
+        }
+        for (int i = 0; i < n; ++i) {
+          ASSERT_EQ(log.visits[static_cast<size_t>(i)].load(), rounds) << "item " << i << " of " << n;
+        }
       }
     }
   }
