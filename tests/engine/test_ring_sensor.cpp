@@ -50,16 +50,29 @@ TEST(RingSensor, HysteresisHoldsUntilTheReleaseLevel) {
   EXPECT_FALSE(at(0.45)) << "must exceed the activation level again";
 }
 
+// One button of a paper ring read out at 1 kHz with a debounce time, fed one force per
+// millisecond: step(f) returns whether the button is reported active after that sample.
+struct DebouncedButton {
+  RingSensor s;
+  int sensor;
+  int64_t k = 0;  // samples so far
+  DebouncedButton(double debounce_s, int sensor_index) : s(ring_with(debounce_s)), sensor(sensor_index) {}
+  static RingParams ring_with(double debounce_s) {
+    RingParams ring = paper_ring(0.34, 0.5);
+    ring.readout_rate_Hz = 1000.0;
+    for (auto& p : ring.sensors) p.debounce_s = debounce_s;
+    return ring;
+  }
+  bool step(double f) {
+    s.update(0.001 * static_cast<double>(k++), force_on(sensor, f));
+    return s.readings()[static_cast<size_t>(sensor)].active;
+  }
+};
+
 TEST(RingSensor, DebounceRejectsShortPulses) {
-  RingParams ring = paper_ring(0.34, 0.5);
-  ring.readout_rate_Hz = 1000.0;
-  for (auto& p : ring.sensors) p.debounce_s = 0.010;
-  RingSensor s(ring);
-  int64_t k = 0;
-  auto step = [&](double f) {
-    s.update(0.001 * static_cast<double>(k++), force_on(1, f));
-    return s.readings()[1].active;
-  };
+  DebouncedButton b(0.010, 1);
+  int64_t& k = b.k;
+  auto step = [&](double f) { return b.step(f); };
   // a 5 ms pulse is never reported
   for (int i = 0; i < 5; ++i) EXPECT_FALSE(step(1.0));
   for (int i = 0; i < 20; ++i) EXPECT_FALSE(step(0.0));
@@ -73,15 +86,9 @@ TEST(RingSensor, DebounceRejectsShortPulses) {
 }
 
 TEST(RingSensor, IdleOnlyWhileNothingIsReportedOrPending) {
-  RingParams ring = paper_ring(0.34, 0.5);
-  ring.readout_rate_Hz = 1000.0;
-  for (auto& p : ring.sensors) p.debounce_s = 0.003;
-  RingSensor s(ring);
-  int64_t k = 0;
-  auto step = [&](double f) {
-    s.update(0.001 * static_cast<double>(k++), force_on(4, f));
-    return s.readings()[4].active;
-  };
+  DebouncedButton b(0.003, 4);
+  const RingSensor& s = b.s;
+  auto step = [&](double f) { return b.step(f); };
   EXPECT_TRUE(s.idle());
   EXPECT_FALSE(step(0.0));
   EXPECT_TRUE(s.idle());
