@@ -104,21 +104,15 @@ bool MotionCapture::in_dropout(double t_s) const {
   return t_s >= drop_start_s_ && t_s < drop_end_s_;
 }
 
-namespace {
-size_t bytes_between(const void* a, const void* b) {
-  return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
-}
-}  // namespace
-
 void MotionCapture::prefetch_state() const {
   // (this) => the lines every step reads requested (addresses only, no reads)
-  prefetch(this, bytes_between(this, &params_));
+  prefetch_range(this, &params_);
 }
 
 void MotionCapture::prefetch_step(double t_s) const {
   // (the head in cache, the step's time) => the lines that step will read besides
   if (t_s + kTimeEps_s >= start_time_s_ + static_cast<double>(next_slot_) * period_s_) {  // a capture
-    prefetch(&params_, bytes_between(&params_, &queue_));
+    prefetch_range(&params_, &queue_);
     prefetch_object(&queue_[static_cast<size_t>((queue_head_ + queue_size_) % kMocapQueueCapacity)]);
   }
   if (next_deliver_t_s_ <= t_s + kTimeEps_s) {  // a delivery

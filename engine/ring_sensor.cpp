@@ -38,7 +38,7 @@ void RingSensor::reset() {
 }
 
 void RingSensor::prefetch_head() const {
-  prefetch(this, static_cast<size_t>(reinterpret_cast<const char*>(&ch_) - reinterpret_cast<const char*>(this)));
+  prefetch_range(this, &ch_);
 }
 
 void RingSensor::prefetch_channels() const { prefetch(&ch_, static_cast<size_t>(n_) * sizeof(Channel)); }

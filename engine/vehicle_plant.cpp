@@ -97,11 +97,8 @@ RotorWrench VehiclePlant::rotor_wrench(const Vec3& p_W_m, const Mat3& R_WB, cons
 }
 
 void VehiclePlant::prefetch_plant() const {
-  auto bytes = [](const void* a, const void* b) {
-    return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
-  };
-  prefetch(this, bytes(this, &params_.ring));                  // mass … rotors
-  prefetch(&def_, bytes(&def_, this + 1));                     // plant options, motors
+  prefetch_range(this, &params_.ring);  // mass … rotors
+  prefetch_range(&def_, this + 1);      // plant options, motors
 }
 
 void VehiclePlant::prefetch_body_state() const {

@@ -307,18 +307,15 @@ struct World::QueuedCommand {
 void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
   // (slot) => its hot lines requested: header, snapshot state, the nominal params used by
   // the truth (post) or the drag params (pre); see VehicleSlot's layout
-  prefetch(&s, static_cast<size_t>(reinterpret_cast<const char*>(&s.ring_F_B) - reinterpret_cast<const char*>(&s)));
+  prefetch_range(&s, &s.ring_F_B);
   const VehicleSnapshot& sn = s.snap;
-  auto span = [](const void* a, const void* b) {
-    return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
-  };
   prefetch(&sn.command, sizeof(Command));
   prefetch(&sn.contacts_not_listed, sizeof(int) + sizeof(Vec3));
   prefetch(&s.def.drag, sizeof(DragParams));
   prefetch(&s.def.airframe_drag);
   if (!post) return;
-  prefetch(&sn, span(&sn, &sn.measurement));
-  prefetch(&sn.rotor_speed_radps, span(&sn.rotor_speed_radps, &sn.contacts));
+  prefetch_range(&sn, &sn.measurement);
+  prefetch_range(&sn.rotor_speed_radps, &sn.contacts);
   prefetch(&s.def.nominal.mass_kg, sizeof(double));
   prefetch(&s.def.nominal.inertia_diag_kgm2, sizeof(Vec3));
   prefetch(&s.def.nominal.gravity_mps2, sizeof(double));

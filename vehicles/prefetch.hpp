@@ -26,4 +26,9 @@ inline void prefetch_object(const T* p) {
   prefetch(p, sizeof(T));
 }
 
+// The lines of [begin, end), e.g. the members of an object from one to the next.
+inline void prefetch_range(const void* begin, const void* end) {
+  prefetch(begin, static_cast<std::size_t>(static_cast<const char*>(end) - static_cast<const char*>(begin)));
+}
+
 }  // namespace phui

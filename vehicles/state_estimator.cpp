@@ -15,10 +15,6 @@ constexpr double kMaxAbsInput = 1e6;  // larger sensor values are implausible: r
 
 std::string got(double x) { return " (got " + std::to_string(x) + ")"; }
 
-size_t bytes_between(const void* a, const void* b) {
-  return static_cast<size_t>(static_cast<const char*>(b) - static_cast<const char*>(a));
-}
-
 // Exp: so(3) → SO(3), Rodrigues: R = I + a [θ]× + b [θ]×², a = sin|θ| / |θ|,
 // b = (1 − cos|θ|) / |θ|². Below |θ| = 0.01 rad (every IMU interval: 1 ms at < 10 rad/s)
 // a and b come from their Taylor series, whose first omitted terms (|θ|⁸/9!, |θ|⁸/10!)
@@ -350,7 +346,7 @@ void StateEstimator::filter_outputs(const ImuSample& s, double dt) {
 // ---- inputs -----------------------------------------------------------------------------
 
 void StateEstimator::prefetch_state() const {
-  prefetch(this, bytes_between(this, &core_.p));
+  prefetch_range(this, &core_.p);
   if (params_.mode == EstimatorMode::PassThrough) prefetch_object(&truth_);
 }
 
@@ -360,7 +356,7 @@ void StateEstimator::prefetch_buffer() const {
 }
 
 void StateEstimator::prefetch_update() const {
-  prefetch(&core_.p, bytes_between(&core_.p, &core_ + 1));
+  prefetch_range(&core_.p, &core_ + 1);
   for (int i = 1; i < buf_size_; ++i) prefetch_object(&buf(i));
 }
 
