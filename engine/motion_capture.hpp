@@ -111,7 +111,8 @@ class MotionCapture {
   double period_s_ = 0.0;
   double start_time_s_ = 0.0;          // params_.start_time_s
   int64_t next_slot_ = 0;              // index k of the next capture slot
-  double next_deliver_t_s_ = std::numeric_limits<double>::infinity();  // the queue head's delivery time (INFINITY: empty)
+  // delivery time of the queue's head (infinity: the queue is empty)
+  double next_deliver_t_s_ = std::numeric_limits<double>::infinity();
   int queue_head_ = 0;
   int queue_size_ = 0;
   int n_delivered_ = 0;

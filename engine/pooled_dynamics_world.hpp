@@ -16,9 +16,9 @@
 // Why: Debian's Bullet is built without BT_THREADSAFE, so btDiscreteDynamicsWorldMt and
 // its task scheduler are not available. The passes do not share items between workers
 // (ThreadPool::run's share = false): each worker gets the same range of items in every
-// dispatch, the same as for the World's per-vehicle work (body i of the non-static bodies is vehicle i when the vehicles were
-// added first), so a vehicle's body stays in the cache of the core that computes the
-// vehicle's sensors and stack; with Bullet's serial loops every body moved between the two
+// dispatch, the same as for the World's per-vehicle work (body i of the non-static bodies
+// is vehicle i when the vehicles were added first), so a vehicle's body stays in the cache
+// of the core that computes the vehicle's sensors and stack; with Bullet's serial loops every body moved between the two
 // cores twice per step.
 // Requires: no body uses CCD (ccd motion threshold 0, the World's bodies) — the parallel
 // integration would otherwise run convex sweeps and add predictive manifolds concurrently;

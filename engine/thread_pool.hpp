@@ -5,11 +5,12 @@
 // Partition: worker w of T owns items [n·w/T, n·(w+1)/T) and runs them in order, a chunk
 // at a time; with `share` (the default) a worker that has finished its own items takes the
 // remaining chunks of the others (in worker order), so that a worker that wakes late, is
-// preempted, or got the slower items does not hold up the dispatch. The World shares its
-// per-vehicle pass (~1 µs per item) and not the light passes (Bullet's per-body loops, the
-// pre-update): there, taking items from a late worker costs more in moving their memory
-// to the other core than it saves (measured: 7 % slower at 100 vehicles, no gain at 1000). Without such delays every item runs on its
-// owner (body i and vehicle i on the same core, dispatch after dispatch). Results never
+// preempted, or got the slower items does not hold up the dispatch. Without such delays
+// every item runs on its owner (body i and vehicle i on the same core, dispatch after
+// dispatch). The World shares its per-vehicle pass (~1 µs per item) and not the light
+// passes (Bullet's per-body loops, the pre-update): there, taking items from a late worker
+// costs more in moving their memory to the other core than it saves (measured: 7 % slower
+// at 100 vehicles, no gain at 1000). Results never
 // depend on who runs an item as long as tasks on different items touch disjoint data and
 // use `worker` only for per-thread scratch or counters that are merged order-free
 // (sums, ORs).

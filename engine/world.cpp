@@ -274,6 +274,8 @@ struct World::VehicleSlot {
   VehicleDef def;
 
   VehicleId id(int index) const { return VehicleId{index, generation}; }
+  // the stack runs at the end of step `step` (ticks counted from first_step)
+  bool control_tick_at(int64_t step) const { return (step - first_step) % steps_per_tick == 0; }
 };
 
 struct World::AvatarSlot {
@@ -323,9 +325,10 @@ void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
 
 void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step) {
   // (slot, in cache) => the objects it points to requested: plant and Bullet body (for
-  // PostUpdate its pose and velocities only); for PostUpdate (of step `step`) also the heads of the ring sensor, mocap and estimator, the
-  // IMU and, when the step is one of the vehicle's control ticks, the stack's state and the
-  // snapshot's measurement and telemetry
+  // PostUpdate its pose and velocities only); for PostUpdate (of step `step`) also the
+  // heads of the ring sensor, mocap and estimator, the IMU and, when the step is one of
+  // the vehicle's control ticks, the stack's state and the snapshot's measurement and
+  // telemetry
   if (!s.alive) return;
   s.plant->prefetch_plant();
   if (post) {
@@ -340,7 +343,7 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
   if (s.mocap) s.mocap->prefetch_state();
   if (s.imu) prefetch_object(s.imu.get());
   if (s.estimator) s.estimator->prefetch_state();
-  if ((step - s.first_step) % s.steps_per_tick == 0) {  // a control tick: measurement, stack
+  if (s.control_tick_at(step)) {  // measurement and stack
     prefetch(&s.snap.measurement, sizeof(Measurement) + sizeof(StackTelemetry));  // both rewritten
     if (s.stack) s.stack->prefetch();
   }
@@ -348,10 +351,10 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
 
 void World::prefetch_vehicle_deep(const VehicleSlot& s, double t_s) {
   // (slot and its objects in cache, the step's time) => what those objects point to or
-  // need this step: the mocap's capture or delivery state and the estimator's next IMU
-  // slot (their indices and times are in the objects' heads),
-  // the ring sensor's channels when it has something to read (ring contacts this step, or
-  // a reading or debounce in progress)
+  // need this step: the mocap's capture or delivery state, the estimator's next IMU slot
+  // (their indices and times are in the objects' heads) and the ring sensor's channels
+  // when it has something to read (ring contacts this step, or a reading or debounce in
+  // progress)
   if (!s.alive) return;
   if (s.n_ring_F > 0 || s.ring_eager || !s.ring_sensor->idle()) s.ring_sensor->prefetch_channels();
   if (s.mocap) s.mocap->prefetch_step(t_s);
@@ -1465,7 +1468,7 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
   sn.omega_dot_B_radps2 = wdot_B;
   const Vec3 F_ext_W = N.mass_kg * a_W + N.mass_kg * N.gravity_mps2 * Vec3::UnitZ() - thrust_W;
   const Vec3 tau_ext_B = I_n.cwiseProduct(wdot_B) + w0_B.cross(I_n.cwiseProduct(w0_B)) - s.rotor.torque_B_Nm;
-  const Mat3 R_WH0 = R_WH_of(s.R0);  // one yaw for the four (atan2, sin, cos)
+  const Mat3 R_WH0 = R_WH_of(s.R0);  // one yaw frame for the four
   sn.ext_true = make_truth(R_WH0, F_ext_W, tau_ext_B);
   sn.int_true = make_truth(R_WH0, s.F_int_W, s.tau_int_B);
   sn.dis_true = make_truth(R_WH0, F_ext_W - s.F_int_W, tau_ext_B - s.tau_int_B);
@@ -1534,7 +1537,7 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
   }
 
   // control tick: (measurement) => stack => command for the motors
-  sn.control_tick = ((steps_ - s.first_step) % s.steps_per_tick) == 0;
+  sn.control_tick = s.control_tick_at(steps_);
   if (sn.control_tick) {
     Measurement& m = sn.measurement;
     write_state(s.estimator->estimate(t), m);

@@ -197,15 +197,11 @@ struct Stack::Impl {
       split_in.level[split_in.n_active] = m.ring[i].level;
       ++split_in.n_active;
     }
-    if (split_in.n_active == 0) {  // nothing pressed: no problem to solve, nothing to time
-      tel.split = split_wrench(params.ring, params.splitter, split_in);
-      tel.split_solve_time_us = 0.0;
-    } else {
-      const auto t0 = std::chrono::steady_clock::now();
-      tel.split = split_wrench(params.ring, params.splitter, split_in);
-      const auto t1 = std::chrono::steady_clock::now();
-      tel.split_solve_time_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
-    }
+    const bool timed = split_in.n_active > 0;  // nothing pressed: nothing solved, nothing to time
+    const auto t0 = timed ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
+    tel.split = split_wrench(params.ring, params.splitter, split_in);
+    tel.split_solve_time_us =
+        timed ? std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() : 0.0;
     if (tel.split.status == SplitStatus::Degenerate || tel.split.status == SplitStatus::SolverFailure)
       flags |= kFlagSplitFallback;
     Vec3 F_int_B = Vec3::Zero();
