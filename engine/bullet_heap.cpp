@@ -35,6 +35,7 @@ struct FreeBlock {
 struct Heap {
   std::mutex mutex;
   std::array<FreeBlock*, kClasses> free_lists{};  // blocks (their malloc'd start) per class
+  std::array<size_t, kClasses> free_count{};      // blocks on each list
   Stats stats;
   bool installed = false;
 };
@@ -55,16 +56,22 @@ void* allocate(size_t size, size_t alignment) {
   // (size, power-of-two alignment) => zeroed user memory with a Header in front
   if (alignment < alignof(Header)) alignment = alignof(Header);
   const size_t need = size + sizeof(Header) + (alignment - alignof(Header));
-  const int cls = class_of(need);
+  int cls = class_of(need);
   Heap& h = heap();
   char* block = nullptr;
   {
     std::lock_guard<std::mutex> lock(h.mutex);
     ++h.stats.requests;
-    if (cls >= 0 && h.free_lists[static_cast<size_t>(cls)]) {
-      FreeBlock* b = h.free_lists[static_cast<size_t>(cls)];
-      h.free_lists[static_cast<size_t>(cls)] = b->next;
+    // its own class's list, else the next larger class's (a reserved block that no request
+    // of its size wanted yet serves a growing array rather than malloc)
+    int from = cls;
+    if (from >= 0 && !h.free_lists[static_cast<size_t>(from)] && from + 1 < kClasses) ++from;
+    if (from >= 0 && h.free_lists[static_cast<size_t>(from)]) {
+      FreeBlock* b = h.free_lists[static_cast<size_t>(from)];
+      h.free_lists[static_cast<size_t>(from)] = b->next;
+      --h.free_count[static_cast<size_t>(from)];
       block = reinterpret_cast<char*>(b);
+      cls = from;  // the header names the block's real class: it goes back on that list
       ++h.stats.recycled;
     } else {
       const size_t bytes = cls >= 0 ? size_t{1} << (cls + kMinShift) : need;
@@ -106,6 +113,7 @@ void release(void* p) {
   FreeBlock* b = reinterpret_cast<FreeBlock*>(block);
   b->next = h.free_lists[cls];
   h.free_lists[cls] = b;
+  ++h.free_count[cls];
 }
 
 void* bullet_alloc(size_t size) { return allocate(size, alignof(Header)); }
@@ -134,7 +142,36 @@ void bullet_aligned_free(void* p) {
   }
 }
 
+// the class of a request of `bytes` bytes at the default alignment (as bullet_alloc)
+int class_of_request(size_t bytes) { return class_of(bytes + sizeof(Header)); }
+
 }  // namespace
+
+void reserve(size_t bytes, size_t count) {
+  const int cls = class_of_request(bytes);
+  if (cls < 0) return;
+  const auto c = static_cast<size_t>(cls);
+  const size_t block_bytes = size_t{1} << (cls + kMinShift);
+  Heap& h = heap();
+  std::lock_guard<std::mutex> lock(h.mutex);
+  while (h.free_count[c] < count) {
+    auto* b = static_cast<FreeBlock*>(std::malloc(block_bytes));
+    if (!b) return;  // out of memory: the step will ask malloc itself (and fail there)
+    b->next = h.free_lists[c];
+    h.free_lists[c] = b;
+    ++h.free_count[c];
+    ++h.stats.reserved;
+    h.stats.bytes_from_malloc += block_bytes;
+  }
+}
+
+size_t free_blocks(size_t bytes) {
+  const int cls = class_of_request(bytes);
+  if (cls < 0) return 0;
+  Heap& h = heap();
+  std::lock_guard<std::mutex> lock(h.mutex);
+  return h.free_count[static_cast<size_t>(cls)];
+}
 
 void install() {
   Heap& h = heap();

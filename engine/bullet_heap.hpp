@@ -15,6 +15,10 @@
 // thread that steps it). Lifetime: the process; install() is idempotent and never undone,
 // so every block Bullet frees was allocated by this heap or by malloc before it.
 // Blocks are zeroed on allocation, as Bullet 3.24's default allocator does.
+// Reservation: reserve() fills a class's free list up front, so that even the first pairs
+// of a world take nothing from malloc inside the step (the World reserves for its pairs,
+// engine/bullet_pair_reserve.hpp).
+#include <cstddef>
 #include <cstdint>
 
 namespace phui::bullet_heap {
@@ -26,12 +30,24 @@ void install();
 // Whether install() has run.
 bool installed();
 
+// Tops up the free list of the size class that serves `bytes`-byte requests to at least
+// `count` blocks, taking the missing ones from malloc now (counted in Stats::reserved, not
+// in Stats::fresh). Blocks Bullet holds do not count: a second world reserving the same
+// amount while the first one's pairs are alive gets its own blocks. bytes above the
+// largest class (1 MiB less the header) reserve nothing: such blocks are never kept.
+void reserve(size_t bytes, size_t count);
+
+// Blocks on the free list of the class that serves `bytes`-byte requests (0 above the
+// largest class).
+size_t free_blocks(size_t bytes);
+
 struct Stats {
   uint64_t requests = 0;         // blocks Bullet asked for since install()
   uint64_t fresh = 0;            // of them, taken from malloc (a system-heap allocation)
+  uint64_t reserved = 0;         // blocks put on the free lists by reserve()
   uint64_t recycled = 0;         // of them, taken from a free list
   uint64_t frees = 0;            // blocks Bullet gave back
-  uint64_t bytes_from_malloc = 0;  // total size of the fresh blocks (headers included)
+  uint64_t bytes_from_malloc = 0;  // total size of the fresh and reserved blocks (headers included)
 };
 
 // A consistent copy of the counters.

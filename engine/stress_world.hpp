@@ -121,7 +121,9 @@ struct StressSummary {
   int64_t allocations_in_loop = -1;
   int64_t allocations_in_steady_state = -1;  // after the first second of sim time
   // in the second half of the run: Bullet's allocator (engine/bullet_heap.hpp) recycles the
-  // blocks of pairs that ended, so this is 0 once the largest set of pairs has been seen
+  // blocks of pairs that ended, and the World reserves blocks for as many pairs as it has
+  // vehicles and avatars (engine/bullet_pair_reserve.hpp), so all three are 0 unless more
+  // pairs form at once than that
   int64_t allocations_in_second_half = -1;
   // what happened (deterministic)
   int64_t contacts = 0;                 // ContactBegan events (vehicle side)

@@ -9,6 +9,7 @@
 
 #include "engine/bullet_convert.hpp"
 #include "engine/bullet_heap.hpp"
+#include "engine/bullet_pair_reserve.hpp"
 #include "engine/pooled_constraint_solver.hpp"
 #include "engine/pooled_dynamics_world.hpp"
 #include "vehicles/prefetch.hpp"
@@ -176,6 +177,10 @@ std::string validate_world_def(const WorldDef& d) {
   }
   if (d.reserve_vehicles < 0 || d.reserve_avatars < 0 || d.event_capacity < 0) {
     return "world.reserve_vehicles/reserve_avatars/event_capacity: must be >= 0";
+  }
+  if (d.reserve_pairs < -1) {
+    return "world.reserve_pairs: must be >= 0, or -1 for one per vehicle and avatar (got " +
+           std::to_string(d.reserve_pairs) + ")";
   }
   if (d.threads < 1 || d.threads > ThreadPool::kMaxThreads) {
     return "world.threads: must be in [1, " + std::to_string(ThreadPool::kMaxThreads) + "] (got " +
@@ -394,6 +399,11 @@ World::World(const WorldDef& def) : def_(def) {
   avatars_.reserve(static_cast<size_t>(def.reserve_avatars));
   queue_.reserve(64);
   events_.reserve(static_cast<size_t>(std::min(def.event_capacity, 4096)));
+}
+
+void World::reserve_pairs() {
+  // after an object's own Bullet blocks were taken: headroom for the pairs it can form
+  reserve_bullet_pairs(def_.reserve_pairs >= 0 ? def_.reserve_pairs : n_vehicles_ + n_avatars_ + 1);
 }
 
 World::~World() {
@@ -623,6 +633,7 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
   }
   s.alive = true;
   ++n_vehicles_;
+  reserve_pairs();
   return s.id(index);
 }
 
@@ -715,6 +726,7 @@ Result<AvatarId> World::add_avatar(const AvatarDef& def) {
   sn.body_W_m = def.body_W_m;
   sn.body_height_m = def.body_height_m;
   sn.body_radius_m = def.body_radius_m;
+  reserve_pairs();
   return sn.id;
 }
 

@@ -298,6 +298,7 @@ class World {
   const AvatarSlot* slot(AvatarId id) const;
   void push_event(const WorldEvent& e);
   void apply_queued_commands();
+  void reserve_pairs();  // Bullet's free blocks topped up for WorldDef::reserve_pairs pairs
   void pre_update();
   void post_update();
   struct WorkerProfile;

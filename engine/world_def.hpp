@@ -60,6 +60,11 @@ struct WorldDef {
   int solver_iterations = 10;                         // Bullet sequential-impulse iterations
   int reserve_vehicles = 16;                          // capacities reserved up front; more
   int reserve_avatars = 8;                            // objects are allowed (add_* allocates)
+  // simultaneous collision pairs (vehicle–vehicle, vehicle–avatar) whose Bullet memory is
+  // kept free for the step, topped up after each add_vehicle / add_avatar, so that pairs
+  // forming in the step allocate nothing (engine/bullet_pair_reserve.hpp); -1: one per
+  // vehicle and avatar in the world, and one more (a vehicle on the ground)
+  int reserve_pairs = -1;
   int event_capacity = 1 << 16;                       // undrained events beyond this are
                                                       // dropped (and counted)
   // Threads for the per-vehicle work of a step (ring model, ground truth, sensors,

@@ -6,6 +6,10 @@
 //  - In a world, pairs that form again after ended ones (crossing vehicles in the stress
 //    world meet every 4 s) are served from the free lists: after the first meeting the step
 //    takes nothing more from malloc.
+//  - reserve() tops a class's free list up front; a request whose class is empty takes a
+//    block of the next larger class, which goes back on its own list.
+//  - With the World's pair reservation (engine/bullet_pair_reserve.hpp) crowded stress
+//    worlds step without a single malloc from the first step on.
 #include <gtest/gtest.h>
 
 #include <LinearMath/btAlignedAllocator.h>
@@ -15,6 +19,7 @@
 #include <cstring>
 
 #include "engine/bullet_heap.hpp"
+#include "engine/bullet_pair_reserve.hpp"
 #include "engine/stress_world.hpp"
 #include "engine/world.hpp"
 
@@ -80,6 +85,117 @@ TEST(BulletHeap, BlocksAboveTheLargestClassComeFromMallocEachTime) {
   EXPECT_EQ(s1.frees, s0.frees + 2);
 }
 
+TEST(BulletHeap, ReserveTopsUpTheFreeListOfAClass) {
+  bullet_heap::install();
+  constexpr size_t kBytes = 700;  // the 1 KiB class
+  bullet_heap::reserve(kBytes, 6);
+  EXPECT_GE(bullet_heap::free_blocks(kBytes), 6u);
+  const bullet_heap::Stats s0 = bullet_heap::stats();
+  bullet_heap::reserve(kBytes, 6);  // already there: nothing taken
+  EXPECT_EQ(bullet_heap::stats().reserved, s0.reserved);
+  const size_t before = bullet_heap::free_blocks(kBytes);
+  void* blocks[6];
+  for (void*& b : blocks) {
+    b = btAlignedAlloc(kBytes, 16);
+    ASSERT_NE(b, nullptr);
+    EXPECT_TRUE(all_zero(b, kBytes));
+    std::memset(b, 0x5A, kBytes);
+  }
+  const bullet_heap::Stats s1 = bullet_heap::stats();
+  EXPECT_EQ(s1.fresh, s0.fresh);  // all six from the reservation
+  EXPECT_EQ(bullet_heap::free_blocks(kBytes), before - 6);
+  bullet_heap::reserve(kBytes, before);  // tops up what the six took, no more
+  EXPECT_EQ(bullet_heap::stats().reserved, s1.reserved + 6);
+  EXPECT_EQ(bullet_heap::free_blocks(kBytes), before);
+  for (void* b : blocks) btAlignedFree(b);
+  EXPECT_EQ(bullet_heap::free_blocks(kBytes), before + 6);
+  // above the largest class nothing is kept
+  bullet_heap::reserve(size_t{2} << 20, 3);
+  EXPECT_EQ(bullet_heap::free_blocks(size_t{2} << 20), 0u);
+}
+
+TEST(BulletHeap, AnEmptyClassIsServedFromTheNextLargerOne) {
+  bullet_heap::install();
+  constexpr size_t kSmall = 3000, kLarge = 6000;  // the 4 KiB and 8 KiB classes
+  // empty the 4 KiB class (blocks other code freed may be on it)
+  void* held[64];
+  int n_held = 0;
+  while (bullet_heap::free_blocks(kSmall) > 0 && n_held < 64) held[n_held++] = btAlignedAlloc(kSmall, 16);
+  ASSERT_EQ(bullet_heap::free_blocks(kSmall), 0u);
+  bullet_heap::reserve(kLarge, 1);
+  const size_t large_free = bullet_heap::free_blocks(kLarge);
+  const bullet_heap::Stats s0 = bullet_heap::stats();
+  void* p = btAlignedAlloc(kSmall, 64);
+  ASSERT_NE(p, nullptr);
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(p) % 64u, 0u);
+  EXPECT_TRUE(all_zero(p, kSmall));
+  EXPECT_EQ(bullet_heap::stats().fresh, s0.fresh);  // no malloc: the 8 KiB block served it
+  EXPECT_EQ(bullet_heap::free_blocks(kLarge), large_free - 1);
+  btAlignedFree(p);
+  EXPECT_EQ(bullet_heap::free_blocks(kLarge), large_free);  // back on its own list
+  EXPECT_EQ(bullet_heap::free_blocks(kSmall), 0u);
+  for (int i = 0; i < n_held; ++i) btAlignedFree(held[i]);
+}
+
+uint64_t bullet_fresh_blocks() { return bullet_heap::stats().fresh; }
+
+// the stress runner's loop with Bullet's mallocs as its allocation counter
+StressSummary stress_run(int vehicles, int avatars, double seconds, int reserve_pairs) {
+  set_alloc_counter(bullet_fresh_blocks);
+  StressConfig c;
+  c.vehicles = vehicles;
+  c.avatars = avatars;
+  c.duration_s = seconds;
+  c.profile_every = 0;
+  Scenario sc = make_stress_scenario(c).value();
+  sc.world.reserve_pairs = reserve_pairs;
+  StressSummary s = StressRunner::create(sc, c).value()->run();
+  set_alloc_counter(nullptr);
+  return s;
+}
+
+TEST(BulletHeap, WithThePairReservationCrowdedWorldsStepWithoutMalloc) {
+  // the stress world's crossing, circling and bumping vehicles, with and without avatars
+  // pushing them: from the first step on, every pair that forms is served from the blocks
+  // the World reserved as the vehicles and avatars were added (ctest runs each test in a
+  // process of its own: no earlier test's blocks are on the free lists)
+  struct Case {
+    int vehicles, avatars;
+    double seconds;
+  };
+  for (const Case k : {Case{10, 0, 30.0}, Case{100, 20, 8.0}}) {
+    const StressSummary s = stress_run(k.vehicles, k.avatars, k.seconds, -1);
+    EXPECT_EQ(s.allocations_in_loop, 0) << k.vehicles << " vehicles, " << k.avatars << " avatars";
+    EXPECT_GT(s.contacts_vehicle_vehicle, 10) << k.vehicles << " vehicles";  // pairs did form
+    if (k.avatars > 0) {
+      EXPECT_GT(s.contacts_avatar, 10);
+    }
+  }
+}
+
+TEST(BulletHeap, WithoutTheReservationTheFirstPairsTakeBlocksFromMalloc) {
+  // the test above can fail: reserve_pairs = 0 switches the reservation off, and the first
+  // pairs of a process take their blocks from malloc (ctest runs this test in a process of
+  // its own; after other tests in the same process their blocks are on the free lists)
+  const bool fresh_process = bullet_heap::stats().requests == 0;
+  const uint64_t reserved0 = bullet_heap::stats().reserved;
+  const StressSummary s = stress_run(10, 0, 30.0, 0);
+  EXPECT_EQ(bullet_heap::stats().reserved, reserved0);
+  if (fresh_process) {
+    EXPECT_GT(s.allocations_in_loop, 0);
+  }
+}
+
+TEST(BulletHeap, APairReservationBelowMinusOneIsRejected) {
+  WorldDef d;
+  d.reserve_pairs = -2;
+  EXPECT_EQ(validate_world_def(d),
+            "world.reserve_pairs: must be >= 0, or -1 for one per vehicle and avatar (got -2)");
+  EXPECT_THROW(World{d}, std::invalid_argument);
+  d.reserve_pairs = 0;
+  EXPECT_EQ(validate_world_def(d), "");
+}
+
 TEST(BulletHeap, PairsThatFormAgainAllocateNothing) {
   // 4 vehicles: a crossing pair (uav2, uav3 shuttle between their cells at 0.5 m/s on lines
   // 0.4 m apart, so their boxes overlap each time they pass, every 4 s) next to a hovering
@@ -90,6 +206,7 @@ TEST(BulletHeap, PairsThatFormAgainAllocateNothing) {
   c.profile_every = 0;
   const Scenario sc = make_stress_scenario(c).value();
   WorldDef wd = sc.world;
+  wd.reserve_pairs = 0;  // recycling on its own, without the World's reservation
   World w(wd);
   for (const ScenarioVehicle& v : sc.vehicles) ASSERT_TRUE(w.add_vehicle(v.def));
   // the first meetings: their pairs' blocks come from malloc (the second one also grows the

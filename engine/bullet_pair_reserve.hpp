@@ -1,0 +1,32 @@
+#pragma once
+// bullet_pair_reserve: Bullet's allocator stocked, before the first step, with the blocks
+// that a world's collision pairs take when they form.
+//   (pairs) => bullet_heap::reserve for every size class a forming pair asks for
+// Why: when the boxes of two vehicles (or a vehicle and an avatar) start to overlap,
+// Bullet allocates inside the step: a compound-compound algorithm's child-pair cache
+// (btHashedSimplePairCache, 88 B) and its pair, hash and next arrays, which double as the
+// rings' segments meet (8 B to 512 B). The blocks go back on bullet_heap's free lists when
+// the pair ends, so a world stops allocating once it has seen its largest set of pairs;
+// without a reservation that takes the first seconds of a crowded run (measured: 2511
+// allocations in seconds 2–4 of `phui stress -n 1000`). Bullet's shared arrays (the pair
+// cache, the solver's constraint pools, the island arrays) also double now and then as the
+// pair and contact counts reach new highs: 2 KiB to 256 KiB blocks.
+// The footprint is measured, not derived (Bullet 3.24, the World's 37-child vehicle
+// compound): `phui stress` runs of 6–60 s with 10–1000 vehicles, 0–50 avatars and several
+// seeds, each size class's peak of live blocks after setup; the table has 1–2 blocks per
+// pair in each class a pair asks for (the measured growth was at most 0.93 per vehicle in
+// any class), an eighth of a block per pair (at least 4) of the 2 KiB and 4 KiB classes,
+// and 2–4 blocks of each larger class up to pairs × 2 KiB. With them every such run
+// stepped without a single malloc (`phui stress` prints the count). Cost, as heap per
+// vehicle in `phui stress`: 47.2 KiB at 1000 vehicles, 54.8 at 100, 72.7 at 10 (120 KiB
+// is the least a world reserves), against 40.5 / 41.1 / 46 without. A world that forms
+// more pairs than reserved takes the rest from malloc, as without the reservation.
+// Thread-safety: as bullet_heap::reserve (any thread).
+
+namespace phui {
+
+// Stocks Bullet's allocator for `pairs` simultaneous vehicle–vehicle or vehicle–avatar
+// pairs (tops up: blocks already free count). pairs <= 0 reserves nothing.
+void reserve_bullet_pairs(int pairs);
+
+}  // namespace phui
