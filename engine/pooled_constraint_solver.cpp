@@ -41,7 +41,7 @@ void PooledConstraintSolver::write_back_bodies(void* self, int begin, int end, i
 
 void PooledConstraintSolver::convertBodies(btCollisionObject** bodies, int numBodies,
                                            const btContactSolverInfo& info) {
-  if (!parallel()) return btSequentialImpulseConstraintSolver::convertBodies(bodies, numBodies, info);
+  if (!parallel(numBodies)) return btSequentialImpulseConstraintSolver::convertBodies(bodies, numBodies, info);
   bodies_ = bodies;
   info_ = &info;
   m_tmpSolverBodyPool.reserve(numBodies + 1);
@@ -61,7 +61,7 @@ btScalar PooledConstraintSolver::solveGroupCacheFriendlyFinish(btCollisionObject
                                                                const btContactSolverInfo& info) {
   // btSequentialImpulseConstraintSolver::solveGroupCacheFriendlyFinish (3.24) with the
   // bodies written back on the pool
-  if (!parallel()) return btSequentialImpulseConstraintSolver::solveGroupCacheFriendlyFinish(bodies, numBodies, info);
+  if (!parallel(m_tmpSolverBodyPool.size())) return btSequentialImpulseConstraintSolver::solveGroupCacheFriendlyFinish(bodies, numBodies, info);
   if (info.m_solverMode & SOLVER_USE_WARMSTARTING) writeBackContacts(0, m_tmpSolverContactConstraintPool.size(), info);
   writeBackJoints(0, m_tmpSolverNonContactConstraintPool.size(), info);
   info_ = &info;

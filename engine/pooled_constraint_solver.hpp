@@ -35,7 +35,7 @@ class PooledConstraintSolver : public btSequentialImpulseConstraintSolver {
   static void convert_bodies(void* self, int begin, int end, int worker);
   static void write_back_bodies(void* self, int begin, int end, int worker);
 
-  bool parallel() const { return pool_ && pool_->size() > 1; }
+  bool parallel(int n) const { return pool_ && pool_->parallel_for(n); }  // n bodies on the workers
 
   ThreadPool* pool_;
   btCollisionObject** bodies_ = nullptr;         // of the batch being converted

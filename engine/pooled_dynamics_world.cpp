@@ -12,7 +12,7 @@ PooledDynamicsWorld::PooledDynamicsWorld(btDispatcher* dispatcher, btBroadphaseI
       pool_(pool),
       dbvt_(dynamic_cast<btDbvtBroadphase*>(broadphase)) {}
 
-bool PooledDynamicsWorld::parallel() const { return pool_ && pool_->size() > 1; }
+bool PooledDynamicsWorld::parallel() const { return pool_ && pool_->parallel_for(n_bodies()); }
 
 bool PooledDynamicsWorld::ccd_this_step() const {
   for (int w = 0; w < pool_->size(); ++w)

@@ -137,6 +137,8 @@ std::string validate_stress_config(const StressConfig& c) {
   if (!std::isfinite(c.duration_s) || c.duration_s <= 0.0 || c.duration_s > 1e6)
     return "duration: must be in (0, 1e6] s (got " + num(c.duration_s) + ")";
   if (c.threads < 1 || c.threads > 64) return "threads: must be in [1, 64] (got " + std::to_string(c.threads) + ")";
+  if (c.parallel_min_items < 0)
+    return "parallel_min: must be >= 0 (got " + std::to_string(c.parallel_min_items) + ")";
   if (!std::isfinite(c.physics_dt_s) || c.physics_dt_s <= 0.0 || c.physics_dt_s > 0.05)
     return "physics_dt_s: must be in (0, 0.05] (got " + num(c.physics_dt_s) + ")";
   if (!std::isfinite(c.control_rate_Hz) || c.control_rate_Hz <= 0.0)
@@ -163,6 +165,7 @@ Result<Scenario> make_stress_scenario(const StressConfig& c, const Scenario* bas
   if (!base || c.seed_given) sc.world.seed = c.seed;
   if (!base || c.physics_dt_given) sc.world.physics_dt_s = c.physics_dt_s;
   sc.world.threads = c.threads;
+  sc.world.parallel_min_items = c.parallel_min_items;
   sc.world.reserve_vehicles = c.vehicles;
   sc.world.reserve_avatars = c.avatars;
   sc.name = "stress-" + std::to_string(c.vehicles) + "v-" + std::to_string(c.avatars) + "a";
@@ -346,6 +349,7 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
   const double t0 = wall_now_s();
   WorldDef wd = sc.world;
   wd.threads = c.threads;
+  wd.parallel_min_items = c.parallel_min_items;
   wd.reserve_vehicles = std::max<int>(wd.reserve_vehicles, static_cast<int>(sc.vehicles.size()));
   wd.reserve_avatars = std::max<int>(wd.reserve_avatars, static_cast<int>(sc.avatars.size()));
   if (std::string e = validate_world_def(wd); !e.empty()) return e;

@@ -61,6 +61,7 @@ struct StressConfig {
   int avatars = 0;
   double duration_s = 10.0;
   int threads = 1;                      // WorldDef::threads
+  int parallel_min_items = WorldDef{}.parallel_min_items;  // WorldDef::parallel_min_items
   uint64_t seed = 1;
   bool seed_given = true;               // false: keep a template scenario's seed
   double physics_dt_s = 0.001;          // 1 kHz (a template's dt wins when not given)

@@ -56,7 +56,7 @@ void ThreadPool::run(int n, Task task, void* ctx, bool share) {
   // (n, task) => task over chunks covering [0, n) once; returns when all are done and every
   // worker has checked out
   if (n <= 0) return;
-  if (threads_ == 1) {
+  if (!parallel_for(n)) {
     task(ctx, 0, n, 0);
     return;
   }

@@ -24,7 +24,8 @@
 //
 // Thread-safety: run() is called by one thread at a time (the World's owner); tasks must
 // not throw (an exception in a worker terminates the process) and must not call run().
-// With T = 1 no thread is started and run() calls the task inline, once, on [0, n).
+// With T = 1 no thread is started and run() calls the task inline, once, on [0, n); so
+// does a dispatch of fewer than min_items() items.
 #include <atomic>
 #include <cstdint>
 #include <thread>
@@ -46,6 +47,14 @@ class ThreadPool {
   static constexpr int kMaxThreads = 64;
 
   int size() const { return threads_; }
+
+  // Dispatches of fewer than `n` items run inline on the caller, as with one thread (a
+  // hand-off to the other workers costs a few µs, more than a small pass takes). 0 (the
+  // default): every dispatch uses the workers.
+  void set_min_items(int n) { min_items_ = n > 0 ? n : 0; }
+  int min_items() const { return min_items_; }
+  // Whether run(n, ...) hands items to the workers.
+  bool parallel_for(int n) const { return threads_ > 1 && n >= min_items_; }
 
   // Runs task over [0, n) (each item exactly once, in chunks, see above) and returns when
   // all have finished. n <= 0 returns at once. share = false: every worker runs its own
@@ -70,6 +79,7 @@ class ThreadPool {
   };
 
   int threads_ = 1;
+  int min_items_ = 0;
   std::vector<std::thread> workers_;
   // published by run() before the epoch is bumped (release), read after (acquire)
   Task task_ = nullptr;

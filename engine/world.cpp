@@ -182,6 +182,9 @@ std::string validate_world_def(const WorldDef& d) {
     return "world.reserve_pairs: must be >= 0, or -1 for one per vehicle and avatar (got " +
            std::to_string(d.reserve_pairs) + ")";
   }
+  if (d.parallel_min_items < 0) {
+    return "world.parallel_min_items: must be >= 0 (got " + std::to_string(d.parallel_min_items) + ")";
+  }
   if (d.threads < 1 || d.threads > ThreadPool::kMaxThreads) {
     return "world.threads: must be in [1, " + std::to_string(ThreadPool::kMaxThreads) + "] (got " +
            std::to_string(d.threads) + ")";
@@ -370,6 +373,7 @@ World::World(const WorldDef& def) : def_(def) {
   if (const std::string e = validate_world_def(def); !e.empty()) throw std::invalid_argument(e);
   bullet_heap::install();  // before the first Bullet object: pair churn recycles its blocks
   impl_ = std::make_unique<Impl>(def.threads);
+  impl_->pool.set_min_items(def.parallel_min_items);
   worker_profiles_.resize(static_cast<size_t>(impl_->pool.size()));
   btDiscreteDynamicsWorld& w = impl_->world;
   w.setGravity(to_bt(def.gravity_W_mps2));

@@ -73,6 +73,13 @@ struct WorldDef {
   // (disjoint per-vehicle data; which thread runs a vehicle never matters). 1: no thread
   // is started.
   int threads = 1;
+  // Passes over fewer vehicles or bodies than this run on the calling thread alone: below
+  // it a second thread costs more in hand-offs (8 per step) than it saves. Measured, wall
+  // time per vehicle-step of `phui stress --threads 2 --parallel-min 0` against
+  // `--threads 1` (medians of 5–9): 1 vehicle 13.7 vs 1.7 µs, 10 vehicles 2.3 vs 1.3,
+  // 30 1.4 vs 1.3, 64 1.20 vs 1.28, 100 1.14 vs 1.39. 0: every pass uses the threads
+  // (tests of the parallel paths in small worlds). Results are the same either way.
+  int parallel_min_items = 64;
 };
 
 // ---- vehicle ---------------------------------------------------------------------------

@@ -145,6 +145,7 @@ std::string WorldRunner::attach_hardware(const std::string& vehicle, std::unique
 std::string WorldRunner::build_world(const Scenario& scenario) {
   WorldDef wd = scenario.world;
   wd.threads = opt_.threads;  // results are identical for any; a loaded scenario keeps it
+  wd.parallel_min_items = opt_.parallel_min_items;
   wd.reserve_vehicles = std::max<int>(wd.reserve_vehicles, static_cast<int>(scenario.vehicles.size()) + 4);
   wd.reserve_avatars = std::max<int>(wd.reserve_avatars, static_cast<int>(scenario.avatars.size() + scenario.vehicles.size()));
   if (std::string e = validate_world_def(wd); !e.empty()) return e;

@@ -77,6 +77,7 @@ struct WorldRunnerOptions {
   std::size_t event_capacity = 4096;
   LinkClock link_clock = LinkClock::Wall;  // hardware links' time base
   int threads = 1;  // WorldDef::threads of every world built (start, reset, load): 1..64
+  int parallel_min_items = WorldDef{}.parallel_min_items;  // WorldDef::parallel_min_items, likewise
 };
 
 class WorldRunner final : public SimulationService {

@@ -123,6 +123,50 @@ TEST(ThreadPool, AnIdleWorkerTakesTheChunksOfAHeldUpOne) {
   EXPECT_EQ(h.done.load(), h.n);
 }
 
+// one call's range and the thread that ran it
+struct InlineLog {
+  std::atomic<int> calls{0};
+  int begin = -1, end = -1, worker = -1;
+  std::thread::id thread;
+};
+
+void log_call(void* ctx, int begin, int end, int w) {
+  auto& log = *static_cast<InlineLog*>(ctx);
+  if (log.calls.fetch_add(1) == 0) {
+    log.begin = begin;
+    log.end = end;
+    log.worker = w;
+    log.thread = std::this_thread::get_id();
+  }
+}
+
+TEST(ThreadPool, ADispatchOfFewerThanMinItemsRunsOnTheCallerInOneCall) {
+  ThreadPool pool(2);
+  pool.set_min_items(40);
+  EXPECT_EQ(pool.min_items(), 40);
+  EXPECT_FALSE(pool.parallel_for(39));
+  EXPECT_TRUE(pool.parallel_for(40));
+  InlineLog small;
+  pool.run(39, &log_call, &small);
+  EXPECT_EQ(small.calls.load(), 1);
+  EXPECT_EQ(small.begin, 0);
+  EXPECT_EQ(small.end, 39);
+  EXPECT_EQ(small.worker, 0);
+  EXPECT_EQ(small.thread, std::this_thread::get_id());
+  // at the threshold the items are split between the owners as usual (worker 1's first
+  // chunk runs on worker 1 unless the caller took it: share = false forbids that)
+  VisitLog log(40, 2);
+  pool.run(40, &visit, &log, false);
+  EXPECT_EQ(log.not_owner.load(), 0);
+  EXPECT_NE(log.thread_of_worker[1].load(), std::thread::id{});
+  EXPECT_NE(log.thread_of_worker[1].load(), std::this_thread::get_id());
+  // one thread has nothing to hand off; negative thresholds mean 0
+  EXPECT_FALSE(ThreadPool(1).parallel_for(1000));
+  pool.set_min_items(-5);
+  EXPECT_EQ(pool.min_items(), 0);
+  EXPECT_TRUE(pool.parallel_for(1));
+}
+
 TEST(ThreadPool, ClampsThreadCount) {
   EXPECT_EQ(ThreadPool(0).size(), 1);
   EXPECT_EQ(ThreadPool(-3).size(), 1);
@@ -152,7 +196,10 @@ StressConfig crowded(int threads) {
   return c;
 }
 
-StressSummary run_stress(const StressConfig& c) {
+// parallel_min_items 0: 12 vehicles are below WorldDef's default, at which every pass would
+// run on the calling thread
+StressSummary run_stress(StressConfig c, int parallel_min_items = 0) {
+  c.parallel_min_items = parallel_min_items;
   Result<Scenario> sc = make_stress_scenario(c);
   EXPECT_TRUE(sc.ok()) << sc.error();
   Result<std::unique_ptr<StressRunner>> r = StressRunner::create(sc.value(), c);
@@ -177,6 +224,17 @@ TEST(ParallelWorld, TelemetryIdenticalFor1To3Threads) {
     EXPECT_EQ(many.contacts, one.contacts);
     EXPECT_EQ(many.button_presses, one.button_presses);
   }
+  // with the default threshold the 15 bodies run on the calling thread: the same again
+  const StressSummary small = run_stress(crowded(2), WorldDef{}.parallel_min_items);
+  EXPECT_EQ(small.telemetry_hash, one.telemetry_hash);
+  EXPECT_EQ(small.world_hash, one.world_hash);
+}
+
+TEST(ParallelWorld, RejectsANegativeParallelThreshold) {
+  WorldDef d;
+  d.parallel_min_items = -1;
+  EXPECT_EQ(validate_world_def(d), "world.parallel_min_items: must be >= 0 (got -1)");
+  EXPECT_THROW(World{d}, std::invalid_argument);
 }
 
 // the observer's per-vehicle record (one vehicle per entry: written by one worker only)
@@ -199,6 +257,7 @@ TEST(ParallelWorld, VehicleObserverSeesEveryVehicleOncePerStepWithItsFinalSnapsh
   const Scenario sc = make_stress_scenario(crowded(2)).value();
   WorldDef wd = sc.world;
   wd.threads = 2;
+  wd.parallel_min_items = 0;  // 12 vehicles: on the pool, not inline
   World w(wd);
   std::vector<VehicleId> ids;
   for (const ScenarioVehicle& v : sc.vehicles) ids.push_back(w.add_vehicle(v.def).value());
@@ -250,6 +309,7 @@ TEST(ParallelWorld, RingContactsBeyondTheBufferOnAFlatRing) {
   auto run = [](int threads) {
     WorldDef wd;
     wd.threads = threads;
+    wd.parallel_min_items = 0;  // 2 vehicles: on the pool, not inline
     World w(wd);
     VehicleDef d;
     d.name = "flat";

@@ -200,6 +200,7 @@ TEST(WorldRunner, TwoThreadsServeTheSameWorldAsOne) {
   // and a two-thread world: equal while the avatar presses s3 and after it let go
   WorldRunnerOptions two;
   two.threads = 2;
+  two.parallel_min_items = 0;  // 3 vehicles: below the default, the passes would run on one
   auto a = make_runner();
   auto b = make_runner(two);
   for (WorldRunner* r : {a.get(), b.get()}) {
