@@ -59,11 +59,6 @@ bool plausible(const Eigen::MatrixBase<Derived>& m) {
   return m.allFinite() && m.cwiseAbs().maxCoeff() <= kMaxAbsInput;
 }
 
-bool is_rotation(const Mat3& R) {
-  return R.allFinite() && (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-6 &&
-         R.determinant() > 0.0;
-}
-
 // symmetric part, to keep rounding from breaking P = Pᵀ over long runs
 template <class M>
 void symmetrize(M& P) {

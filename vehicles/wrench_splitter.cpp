@@ -15,14 +15,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // A normal within this of unit length is accepted (and normalised); anything else is a
 // configuration error, not a direction.
 constexpr double kUnitNormalTolerance = 1e-6;
-// ‖RᵀR − I‖_max and |det R − 1| allowed for R_B^H (J_dis⁻¹ = J_disᵀ needs a rotation).
-constexpr double kRotationTolerance = 1e-6;
-
-bool is_rotation(const Mat3& R) {
-  if (!R.allFinite()) return false;
-  const double orthogonality = (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff();
-  return orthogonality <= kRotationTolerance && std::abs(R.determinant() - 1.0) <= kRotationTolerance;
-}
 
 bool valid_weight(double w) { return std::isfinite(w) && w > 0.0; }
 

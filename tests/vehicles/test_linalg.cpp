@@ -48,5 +48,23 @@ TEST(Linalg, HorizontalFrameOfANonFiniteAttitudeIsNonFinite) {
   EXPECT_FALSE(R_WH_of(R).allFinite());
 }
 
+TEST(Linalg, IsRotationAcceptsRotationsWithinTheToleranceOnly) {
+  EXPECT_TRUE(is_rotation(Mat3::Identity()));
+  EXPECT_TRUE(is_rotation(R_from_rpy(0.3, -1.2, 2.9)));
+  // rounding-sized errors pass, errors above the tolerance do not
+  Mat3 R = R_from_rpy(0.3, -1.2, 2.9);
+  R(0, 1) += 1e-8;
+  EXPECT_TRUE(is_rotation(R));
+  R(0, 1) += 1e-5;
+  EXPECT_FALSE(is_rotation(R));
+  EXPECT_TRUE(is_rotation(R, 1e-4));  // with a looser tolerance
+  EXPECT_FALSE(is_rotation(1.01 * Mat3::Identity()));
+  // a reflection is orthogonal but not a rotation
+  EXPECT_FALSE(is_rotation(Eigen::Vector3d(1.0, 1.0, -1.0).asDiagonal().toDenseMatrix()));
+  Mat3 N = Mat3::Identity();
+  N(2, 2) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(is_rotation(N));
+}
+
 }  // namespace
 }  // namespace phui
