@@ -24,9 +24,11 @@ constexpr PairBlocks kPairFootprint[] = {
 };
 
 // Bullet's shared arrays (pair cache, solver pools, islands), which double at new highs:
-// blocks of each class from 8 KiB up to pairs × 2 KiB (at least 16 KiB), 4 of the
-// classes up to 32 KiB and 2 of the larger ones; with the next larger class's free list as
-// the fallback (bullet_heap), that covers two doublings of several arrays per class
+// blocks of each class from 8 KiB up to pairs × 2 KiB (at least 16 KiB): 4 of the classes
+// up to 32 KiB, and of the larger ones 1 per 16 pairs (at most 2); with the next larger
+// class's free list as the fallback (bullet_heap), that covers two doublings of several
+// arrays per class. (Fewer small blocks in small worlds were tried: 1 or 2 per class left
+// 20–40-vehicle runs with 1–3 mallocs.)
 constexpr size_t kSharedArrayFirst_B = 4608;       // requests above 4 KiB (8 KiB blocks)
 constexpr size_t kSharedArraySmall_B = 32 * 1024;  // classes up to here: 4 blocks
 constexpr size_t kSharedArrayBytesPerPair = 2048;
@@ -42,7 +44,8 @@ void reserve_bullet_pairs(int pairs) {
   }
   const size_t largest = std::max(kSharedArrayMin_B, n * kSharedArrayBytesPerPair);
   for (size_t bytes = kSharedArrayFirst_B; bytes <= largest; bytes *= 2) {
-    bullet_heap::reserve(bytes, bytes <= kSharedArraySmall_B ? 4 : 2);
+    bullet_heap::reserve(bytes, bytes <= kSharedArraySmall_B ? size_t{4}
+                                                             : std::clamp<size_t>(n / 16, 1, 2));
   }
 }
 

@@ -12,14 +12,15 @@
 // cache, the solver's constraint pools, the island arrays) also double now and then as the
 // pair and contact counts reach new highs: 2 KiB to 256 KiB blocks.
 // The footprint is measured, not derived (Bullet 3.24, the World's 37-child vehicle
-// compound): `phui stress` runs of 6–60 s with 10–1000 vehicles, 0–50 avatars and several
-// seeds, each size class's peak of live blocks after setup; the table has 1–2 blocks per
-// pair in each class a pair asks for (the measured growth was at most 0.93 per vehicle in
-// any class), an eighth of a block per pair (at least 4) of the 2 KiB and 4 KiB classes,
-// and 2–4 blocks of each larger class up to pairs × 2 KiB. With them every such run
-// stepped without a single malloc (`phui stress` prints the count). Cost, as heap per
-// vehicle in `phui stress`: 47.2 KiB at 1000 vehicles, 54.8 at 100, 72.7 at 10 (120 KiB
-// is the least a world reserves), against 40.5 / 41.1 / 46 without. A world that forms
+// compound): in `phui stress` runs of 6–60 s with 1–1000 vehicles, 0–50 avatars and
+// several seeds, each size class's peak of live blocks after setup. The table has 1–2
+// blocks per pair in each class a pair asks for (the measured growth was at most 0.93 per
+// vehicle in any class), an eighth of a block per pair (at least 4) of the 2 KiB and 4 KiB
+// classes, and 1–4 blocks of each larger class up to pairs × 2 KiB. With them each of 15
+// such runs (1, 4, 10, 20, 40, 64, 100, 300, 1000 vehicles) stepped without a single
+// malloc (`phui stress` prints the count). Cost, as heap per vehicle in `phui stress`
+// without avatars: 47.2 KiB at 1000 vehicles, 54.8 at 100, 61.1 at 20, 72.9 at 10, against
+// 40.5 / 41.1 / – / 46 without (a world reserves at least ~120 KiB). A world that forms
 // more pairs than reserved takes the rest from malloc, as without the reservation.
 // Thread-safety: as bullet_heap::reserve (any thread).
 
