@@ -393,6 +393,7 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
   s.vehicles = static_cast<int>(sc.vehicles.size());
   s.avatars = static_cast<int>(sc.avatars.size());
   s.threads = world_->threads();
+  s.parallel_min_items = wd.parallel_min_items;
   s.seed = wd.seed;
   s.physics_dt_s = wd.physics_dt_s;
   s.control_rate_Hz = sc.vehicles.empty() ? 0.0 : sc.vehicles[0].def.nominal.control_rate_Hz;
@@ -580,6 +581,7 @@ nlohmann::json StressSummary::to_json() const {
        {{"vehicles", vehicles},
         {"avatars", avatars},
         {"threads", threads},
+        {"parallel_min_items", parallel_min_items},
         {"seed", seed},
         {"physics_rate_Hz", physics_dt_s > 0 ? 1.0 / physics_dt_s : 0.0},
         {"control_rate_Hz", control_rate_Hz}}},

@@ -98,6 +98,7 @@ struct VehicleFailure {
 struct StressSummary {
   // what ran
   int vehicles = 0, avatars = 0, threads = 1;
+  int parallel_min_items = 0;           // WorldDef::parallel_min_items
   uint64_t seed = 0;
   double physics_dt_s = 0.0, control_rate_Hz = 0.0;
   double sim_s = 0.0;

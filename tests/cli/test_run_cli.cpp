@@ -126,13 +126,17 @@ TEST(RunCli, PassingScenarioWritesTheRunDirectoryAndExitsZero) {
 
 TEST(RunCli, ThreadsChangeNothingButTheSpeed) {
   // the multi-vehicle scenario (four vehicles bumping, four avatars pushing) with 1 and 2
-  // threads: the same telemetry hash, the same CSV bytes; a bad count is refused
+  // threads: the same telemetry hash, the same CSV bytes; a bad count is refused. The 2-thread
+  // run has --parallel-min 0: 8 bodies are below the default, at which every pass would run
+  // on one thread
   const fs::path dir = scratch("threads");
   const std::string file = std::string(PHUI_SOURCE_DIR) + "/configs/scenarios/multi-uav.json";
   std::string hash[2], csv[2];
   for (int t = 1; t <= 2; ++t) {
     const fs::path out = dir / ("run" + std::to_string(t));
-    const RunOutput r = phui_run(dir, quote(file) + " --quiet --threads " + std::to_string(t) + " --out " + quote(out.string()));
+    const std::string parallel = t > 1 ? " --parallel-min 0" : "";
+    const RunOutput r =
+        phui_run(dir, quote(file) + " --quiet --threads " + std::to_string(t) + parallel + " --out " + quote(out.string()));
     ASSERT_EQ(r.exit_status, 0) << r.out << r.err;
     std::ifstream sj(out / "summary.json");
     hash[t - 1] = json::parse(sj)["telemetry_hash"].get<std::string>();
@@ -146,6 +150,9 @@ TEST(RunCli, ThreadsChangeNothingButTheSpeed) {
   const RunOutput bad = phui_run(dir, quote(file) + " --threads 0");
   EXPECT_EQ(bad.exit_status, 2);
   EXPECT_NE(bad.err.find("--threads"), std::string::npos) << bad.err;
+  const RunOutput bad_min = phui_run(dir, quote(file) + " --parallel-min -1");
+  EXPECT_EQ(bad_min.exit_status, 2);
+  EXPECT_NE(bad_min.err.find("--parallel-min"), std::string::npos) << bad_min.err;
 }
 
 TEST(RunCli, FailingExpectationExitsOneWithALineSayingByHowMuch) {

@@ -64,12 +64,17 @@ int run(int argc, char** argv) {
   std::string scenario_path, out_dir;
   uint64_t seed = 0;
   int threads = 1;
+  int parallel_min = WorldDef{}.parallel_min_items;
   bool realtime = false, quiet = false;
   app.add_option("scenario", scenario_path, "scenario file (configs/scenarios/*.json)")->required();
   app.add_option("--out", out_dir, "write the run directory (telemetry CSV, scenario.json, summary.json, events.jsonl)");
   CLI::Option* seed_opt = app.add_option("--seed", seed, "replace the scenario's world seed");
   app.add_option("--threads,-j", threads, "threads for the per-vehicle work and Bullet's per-body loops (results are identical for any)")
       ->check(CLI::Range(1, 64));
+  app.add_option("--parallel-min", parallel_min,
+                 "passes over fewer vehicles or bodies run on one thread (0: every pass on --threads)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1 << 30));
   app.add_flag("--realtime", realtime, "pace the simulation to wall-clock time");
   app.add_flag("--quiet", quiet, "no progress and no table: only failed expectations");
   try {
@@ -84,6 +89,7 @@ int run(int argc, char** argv) {
     return 2;
   }
   scenario.value().world.threads = threads;
+  scenario.value().world.parallel_min_items = parallel_min;
   RunOptions options;
   if (*seed_opt) options.seed = seed;
   options.realtime = realtime;

@@ -47,6 +47,7 @@ int serve_main(int argc, char** argv) {
   std::vector<std::string> allow_origins;
   uint64_t seed = 0;
   int threads = 1;
+  int parallel_min = phui::WorldDef{}.parallel_min_items;
   app.add_option("--scenario", scenario_path, "scenario file (default: two hovering vehicles and one avatar)")
       ->check(CLI::ExistingFile);
   app.add_option("--bind", bind, "address to listen on (default loopback)");
@@ -63,6 +64,10 @@ int serve_main(int argc, char** argv) {
   CLI::Option* seed_opt = app.add_option("--seed", seed, "replace the scenario's world seed");
   app.add_option("--threads,-j", threads, "threads for the per-vehicle work and Bullet's per-body loops (results are identical for any)")
       ->check(CLI::Range(1, 64));
+  app.add_option("--parallel-min", parallel_min,
+                 "passes over fewer vehicles or bodies run on one thread (0: every pass on --threads)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1 << 30));
   std::vector<std::string> hardware;
   app.add_option("--hardware", hardware,
                  "attach a hardware link to a vehicle (repeatable): NAME=udp:LISTEN_PORT[:HOST:PORT] or "
@@ -103,6 +108,7 @@ int serve_main(int argc, char** argv) {
   wo.telemetry_rate_Hz = telemetry_rate;
   wo.runs_dir = runs_dir;
   wo.threads = threads;
+  wo.parallel_min_items = parallel_min;
   wo.load_scenario = [](const std::string& path) { return phui::load_scenario(path); };
   if (!scenario_path.empty())
     wo.scenario_roots.push_back(std::filesystem::absolute(scenario_path).parent_path().string());

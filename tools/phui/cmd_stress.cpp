@@ -43,6 +43,10 @@ void print_summary(const StressSummary& s) {
   std::printf("stress: %d vehicles, %d avatars, %d thread%s, seed %llu, physics %.0f Hz, stack %.0f Hz\n", s.vehicles,
               s.avatars, s.threads, s.threads == 1 ? "" : "s", static_cast<unsigned long long>(s.seed),
               s.physics_dt_s > 0 ? 1.0 / s.physics_dt_s : 0.0, s.control_rate_Hz);
+  if (s.threads > 1 && s.vehicles + s.avatars < s.parallel_min_items) {
+    std::printf("  (fewer than %d vehicles and avatars: the passes run on one thread; --parallel-min 0 uses all)\n",
+                s.parallel_min_items);
+  }
   std::printf("  %.2f s simulated (%lld steps) in %.2f s wall: %.3fx real time, %.3g vehicle-steps/s, "
               "%.2f us wall / %.2f us CPU per vehicle-step (load average %.2f; setup %.2f s)\n\n",
               s.sim_s, static_cast<long long>(s.steps), s.wall_s, s.real_time_factor, s.vehicle_steps_per_s,
