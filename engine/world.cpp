@@ -48,7 +48,6 @@ std::string num(double x) {
 
 bool finite_vec(const Vec3& v) { return v.allFinite(); }
 
-
 // (R_WH = R_WH_of(R_WB), F_W, τ_B) => the wrench with F_H = R_z(ψ)ᵀ F_W
 TruthWrench make_truth(const Mat3& R_WH, const Vec3& F_W, const Vec3& tau_B) {
   TruthWrench w;

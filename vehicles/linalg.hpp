@@ -66,11 +66,11 @@ inline bool all_finite(const Eigen::MatrixBase<Derived>& m) {
   return m.allFinite();
 }
 
-// R is a finite rotation matrix: ‖RᵀR − I‖_max ≤ tol and det R > 0 (with the first, that
-// is |det R − 1| ≤ 3·tol to first order; det < 0 is a reflection)
+// R is a finite rotation matrix: ‖RᵀR − I‖_max ≤ tol and |det R − 1| ≤ tol (the second
+// rejects reflections, det = −1)
 inline bool is_rotation(const Mat3& R, double tol = 1e-6) {
   return R.allFinite() && (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff() <= tol &&
-         R.determinant() > 0.0;
+         std::abs(R.determinant() - 1.0) <= tol;
 }
 
 }  // namespace phui
