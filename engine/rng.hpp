@@ -20,6 +20,7 @@
 // where vehicle_key is stable (e.g. the order of creation, or a hash of the name).
 //
 // Not thread-safe: one Rng per consumer. Allocation-free. Trivially copyable.
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -103,26 +104,16 @@ class Rng {
   // true with probability p (p <= 0: never, p >= 1: always)
   bool bernoulli(double p) { return uniform() < p; }
 
-  // standard normal N(0, 1): ziggurat, 256 layers of equal area (see the header)
+  // standard normal N(0, 1): ziggurat, 256 layers of equal area (see the header). The
+  // common case is inline and branch-free but for the one test; the sign is bit 8 of the
+  // draw, set into the sign bit (a `bit ? -1 : 1` factor compiles to a branch that is
+  // mispredicted half the time: 3x slower).
   double normal() {
-    const Ziggurat& z = ziggurat();
-    for (;;) {
-      const uint64_t u = next_u64();
-      const int i = static_cast<int>(u & 0xFF);              // layer
-      const double sign = (u & 0x100) ? -1.0 : 1.0;           // bit 8
-      const double x = static_cast<double>(u >> 11) * 0x1.0p-53 * z.x[i];
-      if (x < z.x[i + 1]) return sign * x;                   // inside the layer's core
-      if (i == 0) {                                          // the tail beyond R
-        double a = 0.0, b = 0.0;
-        do {
-          a = -std::log(1.0 - uniform()) / Ziggurat::kR;
-          b = -std::log(1.0 - uniform());
-        } while (2.0 * b < a * a);
-        return sign * (Ziggurat::kR + a);
-      }
-      // the wedge between the layer's rectangle and the curve
-      if (z.f[i] + uniform() * (z.f[i + 1] - z.f[i]) < std::exp(-0.5 * x * x)) return sign * x;
-    }
+    const uint64_t u = next_u64();
+    const int i = static_cast<int>(u & 0xFF);  // layer
+    const double x = static_cast<double>(u >> 11) * 0x1.0p-53 * zig_->x[i];
+    if (x < zig_->x[i + 1]) [[likely]] return with_sign(x, u);  // inside the layer's core
+    return normal_outside_core(u, x, i);
   }
 
   // N(mean, sigma²); sigma <= 0 returns mean without consuming draws
@@ -150,8 +141,36 @@ class Rng {
     return z;
   }
 
+  // x ≥ 0 with the sign of bit 8 of the draw u: −x when set
+  static double with_sign(double x, uint64_t u) {
+    return std::bit_cast<double>(std::bit_cast<uint64_t>(x) ^ ((u & 0x100) << 55));
+  }
+
+  // The 1.2 % of draws that fall outside their layer's core (x from draw u in layer i):
+  // the tail beyond R (layer 0) or the wedge under the curve, else new draws.
+  [[gnu::noinline]] double normal_outside_core(uint64_t u, double x, int i) {
+    const Ziggurat& z = *zig_;
+    for (;;) {
+      if (i == 0) {  // the tail beyond R
+        double a = 0.0, b = 0.0;
+        do {
+          a = -std::log(1.0 - uniform()) / Ziggurat::kR;
+          b = -std::log(1.0 - uniform());
+        } while (2.0 * b < a * a);
+        return with_sign(Ziggurat::kR + a, u);
+      }
+      // the wedge between the layer's rectangle and the curve
+      if (z.f[i] + uniform() * (z.f[i + 1] - z.f[i]) < std::exp(-0.5 * x * x)) return with_sign(x, u);
+      u = next_u64();
+      i = static_cast<int>(u & 0xFF);
+      x = static_cast<double>(u >> 11) * 0x1.0p-53 * z.x[i];
+      if (x < z.x[i + 1]) return with_sign(x, u);
+    }
+  }
+
   static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
   uint64_t s_[4] = {0, 0, 0, 0};
+  const Ziggurat* zig_ = &ziggurat();  // held: no guard check of the function-local static per draw
 };
 
 }  // namespace phui

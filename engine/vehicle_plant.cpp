@@ -63,9 +63,16 @@ RotorWrench VehiclePlant::rotor_wrench(const Vec3& p_W_m, const Mat3& R_WB, cons
                                        double ground_z_m) const {
   // (ω, pose, velocity, wind, ground) => ρ, τ (applied) + extras (drag, ground effect)
   RotorWrench w;
-  const Vec3 z_W = R_WB.col(2);
   Vec3 extra_F_B = Vec3::Zero();
   Vec3 extra_tau_B = Vec3::Zero();
+  const bool ground_effect = def_.ground_effect && std::isfinite(ground_z_m);
+  // rotor drag in B: the hub's air velocity is Rᵀ(v − wind) + ω_B × r_i, and its part in
+  // the rotor plane (⊥ z_B) is its x, y components
+  Vec3 v_air_B = Vec3::Zero(), omega_B = Vec3::Zero();
+  if (def_.rotor_drag) {
+    v_air_B.noalias() = R_WB.transpose() * (v_W_mps - wind_W_mps);
+    omega_B.noalias() = R_WB.transpose() * omega_W_radps;
+  }
   for (int i = 0; i < kNumRotors; ++i) {
     const RotorParams& r = params_.rotors[i];
     const double u = omega_[i] * omega_[i];
@@ -74,19 +81,21 @@ RotorWrench VehiclePlant::rotor_wrench(const Vec3& p_W_m, const Mat3& R_WB, cons
     w.torque_B_Nm += r.position_B_m.cross(Vec3(0.0, 0.0, T));
     w.torque_B_Nm.z() += -r.spin * params_.k_m_Nm_per_radps2 * u;
 
-    const Vec3 hub_W = p_W_m + R_WB * r.position_B_m;
     Vec3 F_extra_B = Vec3::Zero();
-    if (def_.ground_effect && std::isfinite(ground_z_m)) {
-      const double z = hub_W.z() - ground_z_m;
-      const double q = z > 0.0 ? def_.prop_radius_m / (4.0 * z) : 1.0;
-      double gain = q < 1.0 ? 1.0 / (1.0 - q * q) : def_.ground_effect_max_gain;
-      gain = std::min(gain, def_.ground_effect_max_gain);
-      F_extra_B.z() += (gain - 1.0) * T;
+    if (ground_effect) {
+      // Cheeseman–Bennett gain 1 / (1 − (r_p / 4z)²), capped; its excess over 1 is
+      // r_p² / (16 z² − r_p²) (one division) while 4z > r_p, else the cap
+      const double z = p_W_m.z() + R_WB.row(2).dot(r.position_B_m) - ground_z_m;  // hub height
+      const double rp = def_.prop_radius_m, four_z = 4.0 * z;
+      const double max_excess = def_.ground_effect_max_gain - 1.0;
+      const double excess = four_z > rp ? std::min(rp * rp / (four_z * four_z - rp * rp), max_excess) : max_excess;
+      F_extra_B.z() += excess * T;
     }
     if (def_.rotor_drag) {
-      const Vec3 v_rel_W = v_W_mps + omega_W_radps.cross(hub_W - p_W_m) - wind_W_mps;
-      const Vec3 v_plane_W = v_rel_W - z_W * z_W.dot(v_rel_W);
-      F_extra_B += R_WB.transpose() * (-def_.rotor_drag_Ns_per_m_radps * omega_[i] * v_plane_W);
+      const Vec3 v_hub_B = v_air_B + omega_B.cross(r.position_B_m);
+      const double c = -def_.rotor_drag_Ns_per_m_radps * omega_[i];
+      F_extra_B.x() += c * v_hub_B.x();
+      F_extra_B.y() += c * v_hub_B.y();
     }
     extra_F_B += F_extra_B;
     extra_tau_B += r.position_B_m.cross(F_extra_B);

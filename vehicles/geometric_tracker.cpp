@@ -68,7 +68,11 @@ TrackerOutput GeometricTracker::step(const VehicleParams& p, const TrackerInput&
     f_z = f_z_min;
     out.tilt_limited = true;
   }
-  const double f_h_max = f_z * std::tan(max_tilt);
+  if (max_tilt != tilt_cached_) {
+    tan_tilt_ = std::tan(max_tilt);
+    tilt_cached_ = max_tilt;
+  }
+  const double f_h_max = f_z * tan_tilt_;
   if (f_h.norm() > f_h_max) {
     f_h *= f_h_max / f_h.norm();
     out.tilt_limited = true;
@@ -78,7 +82,12 @@ TrackerOutput GeometricTracker::step(const VehicleParams& p, const TrackerInput&
   // desired attitude (eq. 42-43)
   const Vec3 z_d = out.f_d_W_N.normalized();
   const double yaw_d = std::isfinite(in.yaw_d_rad) ? in.yaw_d_rad : 0.0;
-  const Vec3 x_c(std::cos(yaw_d), std::sin(yaw_d), 0.0);
+  if (yaw_d != yaw_cached_) {
+    cos_yaw_ = std::cos(yaw_d);
+    sin_yaw_ = std::sin(yaw_d);
+    yaw_cached_ = yaw_d;
+  }
+  const Vec3 x_c(cos_yaw_, sin_yaw_, 0.0);
   const Vec3 y_d = z_d.cross(x_c).normalized();  // z_d is within max_tilt < 90° of e3
   const Vec3 x_d = y_d.cross(z_d);
   Mat3 R_d;
@@ -95,8 +104,7 @@ TrackerOutput GeometricTracker::step(const VehicleParams& p, const TrackerInput&
   if (can_step) {
     Vec3 w = Vec3::Zero();
     if (have_R_d_prev_) {
-      const Eigen::AngleAxisd aa(R_d_prev_.transpose() * R_d);
-      w = aa.axis() * aa.angle() / dt_s;
+      w = so3_log(R_d_prev_.transpose() * R_d) / dt_s;
       if (!w.allFinite()) w.setZero();
       if (w.norm() > kMaxOmegaDesired_radps) w *= kMaxOmegaDesired_radps / w.norm();
     }

@@ -92,6 +92,8 @@ class GeometricTracker {
   bool have_R_d_prev_ = false;
   Vec3 omega_d_ = Vec3::Zero();
   double beta_dt_ = -1.0, beta_ = 0.0;  // exp(−dt/kOmegaDesiredFilter_s) cache
+  double tilt_cached_ = -1.0, tan_tilt_ = 0.0;  // tan(max tilt) cache
+  double yaw_cached_ = 0.0, cos_yaw_ = 1.0, sin_yaw_ = 0.0;  // cos, sin of the desired yaw
 };
 
 }  // namespace phui

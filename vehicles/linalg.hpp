@@ -3,6 +3,7 @@
 // (paper eq. 11) and the frame rotations of paper §2 (W = North-West-Up, H = yaw-only
 // frame sharing B's origin, B = body at the CoM).
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 namespace phui {
@@ -66,11 +67,37 @@ inline bool all_finite(const Eigen::MatrixBase<Derived>& m) {
   return m.allFinite();
 }
 
+// max |RᵀR − I| over the entries, from the six distinct column dot products (RᵀR is
+// symmetric); meaningful for a finite R only (check allFinite first)
+inline double orthonormality_error(const Mat3& R) {
+  const auto c0 = R.col(0), c1 = R.col(1), c2 = R.col(2);
+  return std::max({std::abs(c0.squaredNorm() - 1.0), std::abs(c1.squaredNorm() - 1.0),
+                   std::abs(c2.squaredNorm() - 1.0), std::abs(c0.dot(c1)), std::abs(c0.dot(c2)),
+                   std::abs(c1.dot(c2))});
+}
+
 // R is a finite rotation matrix: ‖RᵀR − I‖_max ≤ tol and |det R − 1| ≤ tol (the second
-// rejects reflections, det = −1)
+// rejects reflections, det = −1; det R = (c0 × c1)·c2)
 inline bool is_rotation(const Mat3& R, double tol = 1e-6) {
-  return R.allFinite() && (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff() <= tol &&
-         std::abs(R.determinant() - 1.0) <= tol;
+  if (!R.allFinite()) return false;
+  return orthonormality_error(R) <= tol && std::abs(R.col(0).cross(R.col(1)).dot(R.col(2)) - 1.0) <= tol;
+}
+
+// Log: SO(3) → so(3), the rotation vector θ (angle in [0, π]) of a rotation M, through its
+// quaternion q = (w, v): θ = 2 atan2(|v|, |w|) along sign(w) v / |v|, i.e.
+// θ = (2 / w) v · atan(x)/x with x = |v| / |w|. Near the identity (x < 1e-3: a filter's
+// innovation, a desired attitude's change in one tick) the series of atan(x)/x, whose first
+// omitted term x⁶/7 is below 2e-19, replaces atan2, a square root and two divisions;
+// otherwise Eigen's AngleAxis, which the series equals to rounding.
+inline Vec3 so3_log(const Mat3& M) {
+  const Eigen::Quaterniond q(M);
+  const double v2 = q.vec().squaredNorm(), w2 = q.w() * q.w();
+  if (v2 < 1e-6 * w2) {
+    const double x2 = v2 / w2;
+    return (2.0 / q.w()) * (1.0 - x2 / 3.0 * (1.0 - 0.6 * x2)) * q.vec();
+  }
+  const Eigen::AngleAxisd aa(q);
+  return aa.angle() * aa.axis();
 }
 
 }  // namespace phui

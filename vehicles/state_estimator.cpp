@@ -19,7 +19,7 @@ std::string got(double x) { return " (got " + std::to_string(x) + ")"; }
 // b = (1 − cos|θ|) / |θ|². Below |θ| = 0.01 rad (every IMU interval: 1 ms at < 10 rad/s)
 // a and b come from their Taylor series, whose first omitted terms (|θ|⁸/9!, |θ|⁸/10!)
 // are below 3e-22: as exact as sin and cos, without them, the square root or a division.
-Mat3 so3_exp(const Vec3& theta) {
+inline Mat3 so3_exp(const Vec3& theta) {
   const double t2 = theta.squaredNorm();
   double a, b;
   if (t2 < 1e-4) {
@@ -46,12 +46,6 @@ Mat3 so3_exp(const Vec3& theta) {
   return R;
 }
 
-// Log: SO(3) → so(3) (rotation vector, angle in [0, π])
-Vec3 so3_log(const Mat3& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
-
 Mat3 orthonormalized(const Mat3& R) { return Eigen::Quaterniond(R).normalized().toRotationMatrix(); }
 
 template <class Derived>
@@ -59,10 +53,17 @@ bool plausible(const Eigen::MatrixBase<Derived>& m) {
   return m.allFinite() && m.cwiseAbs().maxCoeff() <= kMaxAbsInput;
 }
 
-// symmetric part, to keep rounding from breaking P = Pᵀ over long runs
+// symmetric part, to keep rounding from breaking P = Pᵀ over long runs (in place, one
+// mean per pair: Eigen's aliasing-safe P = ½(P + Pᵀ) goes through a temporary)
 template <class M>
 void symmetrize(M& P) {
-  P = 0.5 * (P + P.transpose()).eval();
+  for (int j = 0; j < P.cols(); ++j) {
+    for (int i = j + 1; i < P.rows(); ++i) {
+      const double m = 0.5 * (P(i, j) + P(j, i));
+      P(i, j) = m;
+      P(j, i) = m;
+    }
+  }
 }
 
 }  // namespace
@@ -132,12 +133,12 @@ bool StateEstimator::interval_uses_imu(const Input& a, const Input& b, double sp
 // (dt, inputs at both ends, biases of the core) => (p, v, R) advanced by dt.
 // Rotation with the mean bias-corrected rate; position exact for an acceleration that
 // varies linearly over the interval (trapezoid in velocity, 1/3–1/6 weights in position).
-Mat3 StateEstimator::propagate_mean(double dt, const Input& a, const Input& b, bool use_imu, Vec3& p, Vec3& v,
+void StateEstimator::propagate_mean(double dt, const Input& a, const Input& b, bool use_imu, Vec3& p, Vec3& v,
                                     Mat3& R) const {
-  if (!(dt > 0.0)) return Mat3::Identity();
+  if (!(dt > 0.0)) return;
   if (!use_imu) {  // pose-only: constant velocity, constant attitude
     p += v * dt;
-    return Mat3::Identity();
+    return;
   }
   const Vec3 g_W = params_.gravity_mps2 * Vec3::UnitZ();
   const Vec3 w = 0.5 * (a.gyro_B + b.gyro_B) - core_.b_g;
@@ -148,7 +149,6 @@ Mat3 StateEstimator::propagate_mean(double dt, const Input& a, const Input& b, b
   p += v * dt + dt * dt * (a_W_a / 3.0 + a_W_b / 6.0);
   v += 0.5 * dt * (a_W_a + a_W_b);
   R = R_b;
-  return dR;
 }
 
 // Core prediction to t_to: the mean now, the covariance transition into `pending`.
@@ -164,17 +164,15 @@ void StateEstimator::predict_core(double t_to, const Input& u_to, bool use_imu) 
   }
   if (core_.pending.T > 0.0 && core_.pending.use_imu != use_imu) flush_covariance();
   const Mat3 R_a = core_.R;
-  const Mat3 dR = propagate_mean(dt, core_.u, u_to, use_imu, core_.p, core_.v, core_.R);
+  propagate_mean(dt, core_.u, u_to, use_imu, core_.p, core_.v, core_.R);
   Pending& q = core_.pending;
   q.use_imu = use_imu;
   if (use_imu) {
     const Mat3 R_mid = 0.5 * (R_a + core_.R);
     q.G_p += dt * q.G_v - 0.5 * dt * dt * R_mid;
     q.G_v -= dt * R_mid;
-    const Mat3 E = dR.transpose();
-    q.Phi_tt = (E * q.Phi_tt).eval();
-    q.Phi_tb = (E * q.Phi_tb).eval();
-    q.Phi_tb.diagonal().array() -= dt;
+    if (!(q.T > 0.0)) q.R_start = R_a;
+    q.dtR_sum += dt * core_.R;
   }
   q.T += dt;
   core_.t = t_to;
@@ -223,10 +221,15 @@ void StateEstimator::propagated_covariance(Mat9& P_t, Mat6& P_r) const {
                                : params_.pose_only_gyro_psd_rad2ps;
   const double q_bg = params_.gyro_bias_random_walk_radps2_per_sqrtHz * params_.gyro_bias_random_walk_radps2_per_sqrtHz;
   // Φ P Φᵀ by blocks (Φ = [[Φ_θθ, Φ_θb], [0, I]]; P blocks A = P_θθ, B = P_θb, G = P_bb)
+  Mat3 Phi_tt = Mat3::Identity(), Phi_tb = Mat3::Zero();  // pose-only: attitude held
+  if (q.use_imu) {
+    Phi_tt.noalias() = core_.R.transpose() * q.R_start;
+    Phi_tb.noalias() = -(core_.R.transpose() * q.dtR_sum);
+  }
   const Mat3 Ar = P_r.block<3, 3>(0, 0), Br = P_r.block<3, 3>(0, 3), Gr = P_r.block<3, 3>(3, 3);
-  const Mat3 row_t_t = q.Phi_tt * Ar + q.Phi_tb * Br.transpose();
-  const Mat3 row_t_b = q.Phi_tt * Br + q.Phi_tb * Gr;
-  const Mat3 Ptt = row_t_t * q.Phi_tt.transpose() + row_t_b * q.Phi_tb.transpose() +
+  const Mat3 row_t_t = Phi_tt * Ar + Phi_tb * Br.transpose();
+  const Mat3 row_t_b = Phi_tt * Br + Phi_tb * Gr;
+  const Mat3 Ptt = row_t_t * Phi_tt.transpose() + row_t_b * Phi_tb.transpose() +
                    (q_g * T + q_bg * T * T * T / 3.0) * I3;
   const Mat3 Ptb = row_t_b - q_bg * T * T / 2.0 * I3;
   P_r.block<3, 3>(0, 0) = Ptt;
@@ -288,7 +291,9 @@ void StateEstimator::update_core(const PoseSample& s) {
     core_.p += dx.segment<3>(0);
     core_.v += dx.segment<3>(3);
     core_.b_a += dx.segment<3>(6);
-    core_.P_t -= K * PHt.transpose();
+    // coefficient-wise product: for 9×3·3×9 Eigen would pick its blocked GEMM path
+    // (rows + depth + cols ≥ 20), whose setup costs more than the 243 multiplications
+    core_.P_t.noalias() -= K.lazyProduct(PHt.transpose());
     symmetrize(core_.P_t);
   }
   // attitude (MEKF): z = Log(R̂ᵀ R_meas) ≈ δθ + n, H = [I 0]; R̂ ← R̂ Exp(δθ̂) (same form)
@@ -301,7 +306,7 @@ void StateEstimator::update_core(const PoseSample& s) {
     const Vec6 dx = K * y;
     core_.R = orthonormalized(core_.R * so3_exp(dx.head<3>()));
     core_.b_g += dx.tail<3>();
-    core_.P_r -= K * PHt.transpose();
+    core_.P_r.noalias() -= K.lazyProduct(PHt.transpose());
     symmetrize(core_.P_r);
   }
 }
@@ -479,9 +484,15 @@ StateEstimate StateEstimator::estimate(double t_s) const {
     e.accel_W_mps2 = lp_a ? accel_lp_ : a_now;
     // extrapolate with the raw (unfiltered) newest sample: a filter's lag must not leak in
     const Vec3 w_now = last_imu_.gyro_B_radps - core_.b_g;
-    e.p_W_m = out_.p + out_.v * dt + 0.5 * dt * dt * a_now;
-    e.v_W_mps = out_.v + dt * a_now;
-    e.R_WB = out_.R * so3_exp(w_now * dt);
+    if (dt > 0.0) {
+      e.p_W_m = out_.p + out_.v * dt + 0.5 * dt * dt * a_now;
+      e.v_W_mps = out_.v + dt * a_now;
+      e.R_WB = out_.R * so3_exp(w_now * dt);
+    } else {  // asked at the newest sample's time (the usual case): nothing to extrapolate
+      e.p_W_m = out_.p;
+      e.v_W_mps = out_.v;
+      e.R_WB = out_.R;
+    }
   } else {  // pose-only: constant velocity, rates unknown
     e.p_W_m = out_.p + out_.v * dt;
     e.v_W_mps = out_.v;

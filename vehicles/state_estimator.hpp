@@ -167,12 +167,15 @@ class StateEstimator {
   };
   // Transition accumulated since the covariance was last propagated (exact product of the
   // per-sample transitions):  p ← p + T v + G_p b_a,  v ← v + G_v b_a,
-  // δθ ← Φ_θθ δθ + Φ_θb δb_g.
+  // δθ ← Φ_θθ δθ + Φ_θb δb_g.  The attitude part is kept in closed form: with R_k the
+  // attitude after sample k, Φ_θθ = Exp(ω̄_n dt)ᵀ⋯Exp(ω̄_1 dt)ᵀ = R_nᵀ R_0 and
+  // Φ_θb = −Σ_k dt_k R_nᵀ R_k, so a sample adds dt_k R_k to `dtR_sum` (9 products, not 54).
   struct Pending {
     double T = 0.0;
     bool use_imu = true;
     Mat3 G_p = Mat3::Zero(), G_v = Mat3::Zero();
-    Mat3 Phi_tt = Mat3::Identity(), Phi_tb = Mat3::Zero();
+    Mat3 R_start = Mat3::Identity();  // R_0: the attitude where the first IMU interval began
+    Mat3 dtR_sum = Mat3::Zero();      // Σ dt_k R_k
   };
   struct Core {  // the delayed filter: mean at time t, covariance at t − pending.T
     // read for every IMU sample (the output's propagation uses the biases)
@@ -195,8 +198,8 @@ class StateEstimator {
 
   static Input input_of(const ImuSample& s) { return Input{s.gyro_B_radps, s.accel_B_mps2, true}; }
   bool interval_uses_imu(const Input& a, const Input& b, double span_s) const;
-  // returns the rotation increment Exp(ω̄ dt) (identity without IMU)
-  Mat3 propagate_mean(double dt, const Input& a, const Input& b, bool use_imu, Vec3& p, Vec3& v,
+  // (dt, inputs at both ends) => p, v, R advanced by dt with the core's biases
+  void propagate_mean(double dt, const Input& a, const Input& b, bool use_imu, Vec3& p, Vec3& v,
                       Mat3& R) const;
   void propagated_covariance(Mat9& P_t, Mat6& P_r) const;  // P with `pending` applied
   void flush_covariance();

@@ -20,12 +20,14 @@ bool valid_weight(double w) { return std::isfinite(w) && w > 0.0; }
 
 // Everything is disturbance: Λ̂_dis^B = J_dis⁻¹ r = (R_B^Hᵀ F, τ)  (PAPER-NOTES §2, §4).
 // Parts that cannot be formed without NaN (non-finite r, non-rotation R) are left zero.
-SplitResult all_disturbance(const SplitInput& in, const SplitterParams& params, SplitStatus status) {
+// `checked`: the input passed check_split_input (r finite, R_B^H a rotation).
+SplitResult all_disturbance(const SplitInput& in, const SplitterParams& params, SplitStatus status,
+                            bool checked = false) {
   SplitResult res;
   res.status = status;
-  if (in.r.allFinite()) {
+  if (checked || in.r.allFinite()) {
     res.tau_dis_B = in.r.tail<3>();
-    if (is_rotation(in.R_HB)) res.F_dis_B = in.R_HB.transpose() * in.r.head<3>();
+    if (checked || is_rotation(in.R_HB)) res.F_dis_B = in.R_HB.transpose() * in.r.head<3>();
   }
   const double w = valid_weight(params.w) ? params.w : 0.0;
   res.objective = w * (res.F_dis_B.squaredNorm() + res.tau_dis_B.squaredNorm());
@@ -130,6 +132,7 @@ double split_objective(const SplitProblem& problem, const std::array<double, kMa
 SplitResult split_wrench(const RingParams& ring, const SplitterParams& params, const SplitInput& in) {
   if (in.n_active == 0) {  // nothing pressed (most ticks): no problem to build
     const SplitCheck check = check_split_input(ring, params, in);
+    if (check.status == SplitStatus::NoneActive) return all_disturbance(in, params, check.status, true);
     return all_disturbance(in, params, check.status == SplitStatus::Ok ? SplitStatus::NoneActive : check.status);
   }
   SplitProblem problem;

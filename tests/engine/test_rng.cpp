@@ -26,6 +26,15 @@ TEST(Rng, SameSeedSameStreamOtherSeedOtherStream) {
   EXPECT_EQ(same, 0);
 }
 
+TEST(Rng, ACopyContinuesTheSameStream) {
+  // an Rng is a value: a copy continues from the same state (it holds a pointer to the
+  // shared ziggurat table, not a copy of it)
+  Rng a(9);
+  for (int i = 0; i < 100; ++i) a.normal();
+  Rng b = a;
+  for (int i = 0; i < 10000; ++i) ASSERT_EQ(a.normal(), b.normal());
+}
+
 TEST(Rng, UniformIsInTheUnitIntervalWithTheRightMeanAndVariance) {
   Rng r(7);
   const int n = 1'000'000;

@@ -66,5 +66,41 @@ TEST(Linalg, IsRotationAcceptsRotationsWithinTheToleranceOnly) {
   EXPECT_FALSE(is_rotation(N));
 }
 
+TEST(Linalg, OrthonormalityErrorIsTheLargestEntryOfRtRMinusI) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < 1000; ++k) {
+    Mat3 R = R_from_rpy(kPi * u(rng), 0.5 * kPi * u(rng), kPi * u(rng));
+    R += 1e-4 * Mat3::NullaryExpr([&] { return u(rng); });  // not quite orthonormal
+    const double dense = (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff();
+    EXPECT_NEAR(orthonormality_error(R), dense, 1e-15);
+  }
+  EXPECT_EQ(orthonormality_error(Mat3::Identity()), 0.0);
+}
+
+TEST(Linalg, LogOfARotationIsItsRotationVectorAtEveryAngle) {
+  // so3_log against Eigen's AngleAxis from tiny angles (its series branch) to near π,
+  // and back through the exponential map (AngleAxis of θ)
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (const double angle : {0.0, 1e-12, 1e-8, 1e-5, 1.9e-3, 2.1e-3, 0.1, 1.0, 2.5, 3.1}) {
+    for (int k = 0; k < 200; ++k) {
+      const Vec3 axis = Vec3(u(rng), u(rng), u(rng)).normalized();
+      const Mat3 M = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+      const Vec3 theta = so3_log(M);
+      const Eigen::AngleAxisd ref(M);
+      EXPECT_LT((theta - ref.angle() * ref.axis()).norm(), 1e-14 + 1e-13 * angle) << angle;
+      EXPECT_NEAR(theta.norm(), angle, 1e-14 + 1e-13 * angle);
+      const Mat3 back = theta.norm() > 0.0 ? Mat3(Eigen::AngleAxisd(theta.norm(), theta.normalized()))
+                                            : Mat3::Identity();
+      EXPECT_LT((back - M).cwiseAbs().maxCoeff(), 1e-14);
+    }
+  }
+  EXPECT_EQ(so3_log(Mat3::Identity()), Vec3::Zero());
+  Mat3 N = Mat3::Identity();
+  N(1, 2) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(so3_log(N).allFinite());
+}
+
 }  // namespace
 }  // namespace phui
