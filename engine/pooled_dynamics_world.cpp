@@ -14,6 +14,8 @@ PooledDynamicsWorld::PooledDynamicsWorld(btDispatcher* dispatcher, btBroadphaseI
 
 bool PooledDynamicsWorld::parallel() const { return pool_ && pool_->parallel_for(n_bodies()); }
 
+bool PooledDynamicsWorld::pooled() const { return pool_ != nullptr; }
+
 bool PooledDynamicsWorld::ccd_this_step() const {
   for (int w = 0; w < pool_->size(); ++w)
     if (ccd_seen_[static_cast<size_t>(w)]) return true;
@@ -59,7 +61,9 @@ void PooledDynamicsWorld::predict_bodies(void* self, int begin, int end, int wor
     if (body->getCcdSquareMotionThreshold() != btScalar(0)) {
       ccd = true;
     } else {
-      w.createPredictiveContactsInternal(&w.m_nonStaticRigidBodies[i], 1, w.dt_);
+      // all that createPredictiveContactsInternal does for a body without CCD: its
+      // predicted transform (a third integration per step) feeds only the CCD sweep
+      body->setHitFraction(btScalar(1));
     }
   }
   if (ccd) w.ccd_seen_[static_cast<size_t>(worker)] = 1;  // a worker may run several chunks
@@ -157,13 +161,13 @@ int PooledDynamicsWorld::stepSimulation(btScalar timeStep, int maxSubSteps, btSc
 }
 
 void PooledDynamicsWorld::saveKinematicState(btScalar timeStep) {
-  if (!parallel()) return btDiscreteDynamicsWorld::saveKinematicState(timeStep);
+  if (!pooled()) return btDiscreteDynamicsWorld::saveKinematicState(timeStep);
   dt_ = timeStep;
   pool_->run(m_collisionObjects.size(), &kinematic_objects, this, false);
 }
 
 void PooledDynamicsWorld::applyGravity() {
-  if (!parallel()) return btDiscreteDynamicsWorld::applyGravity();
+  if (!pooled()) return btDiscreteDynamicsWorld::applyGravity();
   // nothing reads the forces before predictUnconstraintMotion unless a pre-tick callback
   // does: then gravity is added here, else in the same pass as the prediction
   if (!m_internalPreTickCallback) {
@@ -174,7 +178,7 @@ void PooledDynamicsWorld::applyGravity() {
 }
 
 void PooledDynamicsWorld::predictUnconstraintMotion(btScalar timeStep) {
-  if (!parallel()) return btDiscreteDynamicsWorld::predictUnconstraintMotion(timeStep);
+  if (!pooled()) return btDiscreteDynamicsWorld::predictUnconstraintMotion(timeStep);
   dt_ = timeStep;
   ccd_seen_.fill(0);
   pool_->run(n_bodies(), &predict_bodies, this, false);
@@ -182,7 +186,7 @@ void PooledDynamicsWorld::predictUnconstraintMotion(btScalar timeStep) {
 }
 
 void PooledDynamicsWorld::createPredictiveContacts(btScalar timeStep) {
-  if (!parallel()) return btDiscreteDynamicsWorld::createPredictiveContacts(timeStep);
+  if (!pooled()) return btDiscreteDynamicsWorld::createPredictiveContacts(timeStep);
   // hit fractions were reset by predict_bodies; with a CCD body Bullet's own serial loop
   // runs (its convex sweeps add predictive manifolds; for the other bodies it repeats the
   // reset, which has no further effect)
@@ -191,7 +195,7 @@ void PooledDynamicsWorld::createPredictiveContacts(btScalar timeStep) {
 }
 
 void PooledDynamicsWorld::integrateTransforms(btScalar timeStep) {
-  if (!parallel() || ccd_this_step()) return btDiscreteDynamicsWorld::integrateTransforms(timeStep);
+  if (!pooled() || ccd_this_step()) return btDiscreteDynamicsWorld::integrateTransforms(timeStep);
   // the tail (deactivation, motion states, clearing forces) joins the integration pass
   // when nothing runs between them: no actions, no tick callback, and the last substep
   tail_fused_ = single_substep_ && m_actions.size() == 0 && !m_internalTickCallback;
@@ -201,14 +205,14 @@ void PooledDynamicsWorld::integrateTransforms(btScalar timeStep) {
 
 void PooledDynamicsWorld::updateActivationState(btScalar timeStep) {
   if (tail_fused_) return;  // done in integrate_bodies
-  if (!parallel()) return btDiscreteDynamicsWorld::updateActivationState(timeStep);
+  if (!pooled()) return btDiscreteDynamicsWorld::updateActivationState(timeStep);
   dt_ = timeStep;
   pool_->run(n_bodies(), &deactivate_bodies, this, false);
 }
 
 void PooledDynamicsWorld::synchronizeMotionStates() {
   if (tail_fused_) return;  // done in integrate_bodies
-  if (!parallel()) return btDiscreteDynamicsWorld::synchronizeMotionStates();
+  if (!pooled()) return btDiscreteDynamicsWorld::synchronizeMotionStates();
   pool_->run(n_bodies(), &motion_state_bodies, this, false);
 }
 
@@ -217,13 +221,13 @@ void PooledDynamicsWorld::clearForces() {
     tail_fused_ = false;
     return;
   }
-  if (!parallel()) return btDiscreteDynamicsWorld::clearForces();
+  if (!pooled()) return btDiscreteDynamicsWorld::clearForces();
   pool_->run(n_bodies(), &clear_force_bodies, this, false);
 }
 
 void PooledDynamicsWorld::updateAabbs() {
   // AABBs in parallel; the broadphase (a shared tree) updated serially, in object order
-  if (!parallel()) return btDiscreteDynamicsWorld::updateAabbs();
+  if (!pooled()) return btDiscreteDynamicsWorld::updateAabbs();
   const int n = m_collisionObjects.size();
   aabbs_.resize(n);
   pool_->run(n, &aabb_objects, this, false);

@@ -3,10 +3,13 @@
 // World's ThreadPool.
 //   (bodies, forces) => one Bullet step, as btDiscreteDynamicsWorld computes it
 // Which loops: saving kinematic state, gravity, damping and the predicted transforms,
-// hit fractions (createPredictiveContacts without CCD), AABBs (computed in parallel, handed
-// to the broadphase in object order), integration of the transforms, deactivation,
-// motion states and clearing the forces. Each touches one body and nothing shared, so the
-// result is bit-identical to Bullet's serial loops for any number of threads. Loops that
+// hit fractions (createPredictiveContacts without CCD: Bullet also integrates each body a
+// third time there, for a predicted transform that only its CCD sweep reads; the pass
+// skips that), AABBs (computed in parallel, handed to the broadphase in object order),
+// integration of the transforms, deactivation, motion states and clearing the forces.
+// Each touches one body and nothing shared, so the result is bit-identical to Bullet's
+// serial loops for any number of threads; with one thread, or fewer bodies than the pool's
+// threshold, the same passes run on the calling thread (ThreadPool::run). Loops that
 // follow each other with nothing in between run as one pass per body, in Bullet's order
 // (gravity + prediction + hit fraction; integration + deactivation + motion state +
 // clearing in a single-substep stepSimulation without actions or tick callbacks): one
@@ -64,6 +67,7 @@ class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
   static void aabb_objects(void* self, int begin, int end, int worker);
 
   bool parallel() const;       // the pool hands this many bodies to its workers
+  bool pooled() const;         // the passes below replace Bullet's loops (on the caller below the pool's threshold)
   bool ccd_this_step() const;  // a body with CCD seen by predict_bodies, or predictive manifolds
   int n_bodies() const { return m_nonStaticRigidBodies.size(); }
 

@@ -4,8 +4,8 @@
 //    kinematic paddle sweeping through it, bodies with damping and the implicit gyroscopic
 //    term, deactivation enabled so that resting bodies fall asleep: stepped by Bullet's own
 //    btDiscreteDynamicsWorld and btSequentialImpulseConstraintSolver, and by the pooled pair
-//    with 2 and 3 threads. Every transform, velocity and activation state is equal to the
-//    last bit after every step.
+//    with 1 (its passes on the calling thread), 2 and 3 threads. Every transform, velocity
+//    and activation state is equal to the last bit after every step.
 //  - The same with a CCD body (the pooled integration then runs Bullet's serial code), and
 //    with Bullet's fixed-step loop of several substeps per call.
 //  - The scene must really contain contacts and a body that fell asleep, or those paths
@@ -125,15 +125,17 @@ std::vector<unsigned char> state_of(const Scene& s) {
 }
 
 void expect_same_as_bullet(bool ccd) {
-  // 2 threads over the whole run (3 s: the pile settles and sleeps); 3 threads (more
-  // workers than this machine's cores: uneven partitions, slow) over the landing and the
-  // start of the sweep
+  // 1 thread (the pooled passes on the calling thread) and 2 threads over the whole run
+  // (3 s: the pile settles and sleeps); 3 threads (more workers than this machine's cores:
+  // uneven partitions, slow) over the landing and the start of the sweep
   Scene ref(0, ccd);
-  Scene two(2, ccd), three(3, ccd);
+  Scene one(1, ccd), two(2, ccd), three(3, ccd);
   int max_manifolds = 0, sleeping = 0;
   for (int k = 0; k < 3000; ++k) {
     ref.step();
     const std::vector<unsigned char> want = state_of(ref);
+    one.step();
+    ASSERT_EQ(state_of(one), want) << "1 thread, step " << k;
     two.step();
     ASSERT_EQ(state_of(two), want) << "2 threads, step " << k;
     if (k < 400) {
@@ -154,11 +156,13 @@ TEST(PooledBullet, StepIsBulletsStepBitForBitWithACcdBody) { expect_same_as_bull
 TEST(PooledBullet, FixedStepWithSubstepsIsBulletsBitForBit) {
   // 4 internal steps per call: gravity is applied once for all four and the forces are
   // cleared after the last, so the per-body passes must not be merged across substeps
-  Scene ref(0, false), two(2, false);
+  Scene ref(0, false), one(1, false), two(2, false);
   for (int k = 0; k < 400; ++k) {
     ref.step(4);
+    one.step(4);
     two.step(4);
-    ASSERT_EQ(state_of(two), state_of(ref)) << "call " << k;
+    ASSERT_EQ(state_of(one), state_of(ref)) << "1 thread, call " << k;
+    ASSERT_EQ(state_of(two), state_of(ref)) << "2 threads, call " << k;
   }
   EXPECT_GT(ref.dispatcher.getNumManifolds(), 20);
 }
