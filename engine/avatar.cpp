@@ -68,6 +68,7 @@ Avatar::Avatar(const AvatarDef& def, double physics_dt_s) : def_(def), dt_(physi
                                                 btVector3(I, I, I));
   info.m_friction = def.hand_friction;
   info.m_restitution = 0.0;
+  info.m_additionalDamping = false;  // the World relies on it (PooledDynamicsWorld::set_plain_damping)
   btTransform T;
   T.setIdentity();
   T.setOrigin(to_bt(def.home_W_m));

@@ -22,6 +22,23 @@ bool PooledDynamicsWorld::ccd_this_step() const {
   return m_predictiveManifolds.size() > 0;
 }
 
+btScalar PooledDynamicsWorld::DampingFactor::of(btScalar b, btScalar t) {
+  if (!(b == base && t == dt)) {  // a NaN never matches: computed every time, as Bullet does
+    factor = btPow(b, t);
+    base = b;
+    dt = t;
+  }
+  return factor;
+}
+
+void PooledDynamicsWorld::damp(btRigidBody& body, WorkerDamping& factors) const {
+  // v ← v (1 − d_lin)^dt, ω ← ω (1 − d_ang)^dt: applyDamping's products, in its order
+  const btScalar k_lin = factors.linear.of(btScalar(1) - body.getLinearDamping(), dt_);
+  const btScalar k_ang = factors.angular.of(btScalar(1) - body.getAngularDamping(), dt_);
+  body.setLinearVelocity(body.getLinearVelocity() * k_lin);
+  body.setAngularVelocity(body.getAngularVelocity() * k_ang);
+}
+
 // ---- per-body stages (Bullet's loop bodies, btDiscreteDynamicsWorld.cpp 3.24) -----------
 
 void PooledDynamicsWorld::kinematic_objects(void* self, int begin, int end, int /*worker*/) {
@@ -55,7 +72,11 @@ void PooledDynamicsWorld::predict_bodies(void* self, int begin, int end, int wor
     btRigidBody* body = w.m_nonStaticRigidBodies[i];
     if (gravity && body->isActive()) body->applyGravity();
     if (!body->isStaticOrKinematicObject()) {
-      body->applyDamping(w.dt_);
+      if (w.plain_damping_) {
+        w.damp(*body, w.damping_[static_cast<size_t>(worker)]);
+      } else {
+        body->applyDamping(w.dt_);
+      }
       body->predictIntegratedTransform(w.dt_, body->getInterpolationWorldTransform());
     }
     if (body->getCcdSquareMotionThreshold() != btScalar(0)) {

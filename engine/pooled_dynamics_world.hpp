@@ -44,6 +44,12 @@ class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
 
   int stepSimulation(btScalar timeStep, int maxSubSteps = 1, btScalar fixedTimeStep = btScalar(1.) / btScalar(60.)) override;
 
+  // The caller promises that no body it adds uses btRigidBody's optional "additional
+  // damping" (btRigidBodyConstructionInfo::m_additionalDamping, which a body cannot report).
+  // Then applyDamping's factors (1 − d)^dt are computed once per worker and distinct (d, dt)
+  // instead of with two pow calls per body and step; the result is the same to the bit.
+  void set_plain_damping(bool plain) { plain_damping_ = plain; }
+
  protected:
   void saveKinematicState(btScalar timeStep) override;
   void applyGravity() override;
@@ -78,11 +84,24 @@ class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
     btBroadphaseProxy* proxy = nullptr;
   };
 
+  // (1 − d)^dt, kept for the last (1 − d, dt) it was computed for
+  struct DampingFactor {
+    btScalar base = -1, dt = -1, factor = 1;
+    btScalar of(btScalar b, btScalar t);
+  };
+  struct alignas(64) WorkerDamping {  // one per worker: no sharing between threads
+    DampingFactor linear, angular;
+  };
+  // (body, its worker's factors) => btRigidBody::applyDamping (3.24) without additional damping
+  void damp(btRigidBody& body, WorkerDamping& factors) const;
+
   ThreadPool* pool_;
   btDbvtBroadphase* dbvt_;  // the broadphase when it is Bullet's dynamic AABB tree (cache hints)
   btScalar dt_ = 0;  // the timestep of the stage being run
   btAlignedObjectArray<ObjectAabb> aabbs_;  // per collision object, kept between steps
   std::array<uint8_t, ThreadPool::kMaxThreads> ccd_seen_{};  // per worker, this step
+  std::array<WorkerDamping, ThreadPool::kMaxThreads> damping_{};
+  bool plain_damping_ = false;  // set_plain_damping
   // pass fusion (one pass over the bodies instead of several where nothing runs between):
   bool single_substep_ = false;   // inside stepSimulation(dt, 0): at most one internal step
   bool gravity_pending_ = false;  // applyGravity deferred to predict_bodies

@@ -30,6 +30,7 @@ VehiclePlant::VehiclePlant(const VehicleParams& params, const PlantDef& def, con
   info.m_restitution = def.restitution;
   info.m_linearDamping = 0.0;
   info.m_angularDamping = 0.0;
+  info.m_additionalDamping = false;  // the World relies on it (PooledDynamicsWorld::set_plain_damping)
   info.m_startWorldTransform = to_bt(R_WB, p_W_m);
   body_ = std::make_unique<btRigidBody>(info);
   body_->setActivationState(DISABLE_DEACTIVATION);

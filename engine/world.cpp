@@ -379,6 +379,9 @@ World::World(const WorldDef& def) : def_(def) {
   info.m_solverMode = SOLVER_USE_WARMSTARTING | SOLVER_SIMD | SOLVER_USE_2_FRICTION_DIRECTIONS;
   w.getDispatchInfo().m_deterministicOverlappingPairs = true;
   w.setForceUpdateAllAabbs(false);  // static objects keep their AABB
+  // every body the World adds (vehicle_plant.cpp, avatar.cpp) is built without Bullet's
+  // additional damping: the pooled world may skip applyDamping's pow calls
+  impl_->world.set_plain_damping(true);
 
   if (def.ground) {
     const double E = def.ground_half_extent_m;

@@ -40,15 +40,18 @@ struct Scene {
   btRigidBody* paddle = nullptr;
   int steps = 0;
 
-  // threads == 0: Bullet's own world and solver; else the pooled ones on that many threads
-  Scene(int threads, bool ccd) {
+  // threads == 0: Bullet's own world and solver; else the pooled ones on that many threads,
+  // with the damping factors memoised when plain_damping (no body here has additional damping)
+  Scene(int threads, bool ccd, bool plain_damping = false) {
     if (threads == 0) {
       solver = std::make_unique<btSequentialImpulseConstraintSolver>();
       world = std::make_unique<btDiscreteDynamicsWorld>(&dispatcher, &broadphase, solver.get(), &config);
     } else {
       pool = std::make_unique<ThreadPool>(threads);
       solver = std::make_unique<PooledConstraintSolver>(pool.get());
-      world = std::make_unique<PooledDynamicsWorld>(&dispatcher, &broadphase, solver.get(), &config, pool.get());
+      auto pooled = std::make_unique<PooledDynamicsWorld>(&dispatcher, &broadphase, solver.get(), &config, pool.get());
+      pooled->set_plain_damping(plain_damping);
+      world = std::move(pooled);
     }
     world->setGravity(btVector3(0, 0, -9.81));
     world->getDispatchInfo().m_deterministicOverlappingPairs = true;
@@ -126,10 +129,11 @@ std::vector<unsigned char> state_of(const Scene& s) {
 
 void expect_same_as_bullet(bool ccd) {
   // 1 thread (the pooled passes on the calling thread) and 2 threads over the whole run
-  // (3 s: the pile settles and sleeps); 3 threads (more workers than this machine's cores:
-  // uneven partitions, slow) over the landing and the start of the sweep
+  // (3 s: the pile settles and sleeps), both with memoised damping factors (a quarter of
+  // the bodies are damped); 3 threads (more workers than this machine's cores: uneven
+  // partitions, slow) with Bullet's applyDamping, over the landing and the start of the sweep
   Scene ref(0, ccd);
-  Scene one(1, ccd), two(2, ccd), three(3, ccd);
+  Scene one(1, ccd, true), two(2, ccd, true), three(3, ccd);
   int max_manifolds = 0, sleeping = 0;
   for (int k = 0; k < 3000; ++k) {
     ref.step();
