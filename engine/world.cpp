@@ -209,6 +209,13 @@ struct alignas(64) World::WorkerProfile {
   StackStageTimes stack;
 };
 
+// What one pool worker's vehicles have for the events pass after the fan-out (its own
+// cache line: the calling thread reads one line per worker instead of every vehicle's slot,
+// which the workers have just written).
+struct alignas(64) World::WorkerReport {
+  bool events = false;  // a vehicle's buttons changed, or it has or had contact partners
+};
+
 // Ring contacts buffered per vehicle and step (beyond it they are applied on the calling
 // thread, in the same order, so the result is the same).
 constexpr int kRingContactBuffer = 32;
@@ -370,6 +377,7 @@ World::World(const WorldDef& def) : def_(def) {
   impl_ = std::make_unique<Impl>(def.threads);
   impl_->pool.set_min_items(def.parallel_min_items);
   worker_profiles_.resize(static_cast<size_t>(impl_->pool.size()));
+  worker_reports_.resize(static_cast<size_t>(impl_->pool.size()));
   btDiscreteDynamicsWorld& w = impl_->world;
   w.setGravity(to_bt(def.gravity_W_mps2));
   btContactSolverInfo& info = w.getSolverInfo();
@@ -1327,13 +1335,17 @@ void World::post_update() {
   // 2. vehicles (parallel, each slot on one thread): truth, ring, sensors, stack
   const Clock::time_point t_vehicles = profile_step_ ? Clock::now() : Clock::time_point{};
   if (profile_step_) profile_[WorldStage::Contacts] += ns_between(t_contacts, t_vehicles);
+  for (WorkerReport& r : worker_reports_) r.events = false;
   impl_->pool.run(static_cast<int>(vehicles_.size()), &World::post_update_vehicles, this);
   const Clock::time_point t_events = profile_step_ ? Clock::now() : Clock::time_point{};
   if (profile_step_) profile_[WorldStage::Vehicles] += ns_between(t_vehicles, t_events);
 
   // 2b. vehicle events, in slot order (as if the vehicles had been stepped one by one):
-  // button changes, then contacts began, then contacts ended
-  for (size_t vi = 0; vi < vehicles_.size(); ++vi) {
+  // button changes, then contacts began, then contacts ended (skipped when no worker saw
+  // a vehicle with any: the per-vehicle test below, done by the workers)
+  bool any_events = false;
+  for (const WorkerReport& r : worker_reports_) any_events = any_events || r.events;
+  for (size_t vi = 0; any_events && vi < vehicles_.size(); ++vi) {
     VehicleSlot& s = *vehicles_[vi];
     if (!s.alive) continue;
     if (s.buttons_changed == 0 && s.n_partners == 0 && s.n_partners_prev == 0) continue;  // nothing to report
@@ -1426,6 +1438,7 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
   WorkerProfile* prof = w.profile_step_ ? &w.worker_profiles_[static_cast<size_t>(worker)] : nullptr;
   const double t = w.time_s();
   const int n = static_cast<int>(w.vehicles_.size());  // hints past `end`: see pre_update_slots
+  bool events = false;  // for the events pass (WorkerReport)
   for (int vi = begin; vi < end; ++vi) {
     if (vi + 3 < n) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
     if (vi + 2 < n) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_);
@@ -1433,12 +1446,14 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;
     w.post_update_vehicle(s, t, prof);
+    events = events || s.buttons_changed != 0 || s.n_partners != 0 || s.n_partners_prev != 0;
     if (w.observer_) {
       const Clock::time_point t0 = prof ? Clock::now() : Clock::time_point{};
       w.observer_(w.observer_ctx_, s.snap.id, s.snap);
       if (prof) prof->ns[static_cast<int>(WorldStage::Observer)] += ns_between(t0, Clock::now());
     }
   }
+  if (events) w.worker_reports_[static_cast<size_t>(worker)].events = true;  // a worker may run several chunks
 }
 
 void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {

@@ -302,6 +302,7 @@ class World {
   void pre_update();
   void post_update();
   struct WorkerProfile;
+  struct WorkerReport;
   // the per-vehicle parts of PreUpdate and PostUpdate for slots [begin, end) (pool tasks,
   // run on pool worker `worker`)
   static void pre_update_vehicles_state(void* world, int begin, int end, int worker);
@@ -336,6 +337,7 @@ class World {
   bool profile_step_ = false;   // the current step is timed
   WorldProfile profile_;
   std::vector<WorkerProfile> worker_profiles_;  // one per pool worker (merged after a step)
+  std::vector<WorkerReport> worker_reports_;    // one per pool worker (read after the fan-out)
 };
 
 }  // namespace phui
