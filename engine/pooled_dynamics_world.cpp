@@ -1,7 +1,11 @@
 #include "engine/pooled_dynamics_world.hpp"
 
+#include <new>
+
 #include <BulletCollision/BroadphaseCollision/btDbvtBroadphase.h>
 #include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
+
+#include "engine/pooled_island_manager.hpp"
 
 namespace phui {
 
@@ -10,7 +14,14 @@ PooledDynamicsWorld::PooledDynamicsWorld(btDispatcher* dispatcher, btBroadphaseI
                                          ThreadPool* pool)
     : btDiscreteDynamicsWorld(dispatcher, broadphase, solver, config),
       pool_(pool),
-      dbvt_(dynamic_cast<btDbvtBroadphase*>(broadphase)) {}
+      dbvt_(dynamic_cast<btDbvtBroadphase*>(broadphase)) {
+  if (!pool_) return;
+  // the island manager's per-object passes on the pool too; the base destructor frees it
+  // as it frees its own (virtual destructor, btAlignedFree)
+  m_islandManager->~btSimulationIslandManager();
+  btAlignedFree(m_islandManager);
+  m_islandManager = new (btAlignedAlloc(sizeof(PooledIslandManager), 16)) PooledIslandManager(pool_);
+}
 
 bool PooledDynamicsWorld::parallel() const { return pool_ && pool_->parallel_for(n_bodies()); }
 

@@ -14,8 +14,9 @@
 // (gravity + prediction + hit fraction; integration + deactivation + motion state +
 // clearing in a single-substep stepSimulation without actions or tick callbacks): one
 // dispatch and one trip through the bodies' memory instead of several.
-// Serial as in Bullet: the broadphase update, the narrowphase, islands and the constraint
-// solver.
+// The island manager's per-object passes run on the pool as well (pooled_island_manager.hpp).
+// Serial as in Bullet: the broadphase update, the narrowphase, the union-find over the
+// pairs, building and processing the islands, and the constraint solver.
 // Why: Debian's Bullet is built without BT_THREADSAFE, so btDiscreteDynamicsWorldMt and
 // its task scheduler are not available. The passes do not share items between workers
 // (ThreadPool::run's share = false): each worker gets the same range of items in every

@@ -4,8 +4,8 @@
 //    kinematic paddle sweeping through it, bodies with damping and the implicit gyroscopic
 //    term, deactivation enabled so that resting bodies fall asleep: stepped by Bullet's own
 //    btDiscreteDynamicsWorld and btSequentialImpulseConstraintSolver, and by the pooled pair
-//    with 1 (its passes on the calling thread), 2 and 3 threads. Every transform, velocity
-//    and activation state is equal to the last bit after every step.
+//    with 1 (its passes on the calling thread), 2 and 3 threads. Every transform, velocity,
+//    activation state and island tag is equal to the last bit after every step.
 //  - The same with a CCD body (the pooled integration then runs Bullet's serial code), and
 //    with Bullet's fixed-step loop of several substeps per call.
 //  - The scene must really contain contacts and a body that fell asleep, or those paths
@@ -108,7 +108,7 @@ struct Scene {
   }
 };
 
-// every body's transform, velocities and activation state, as raw bytes
+// every body's transform, velocities, activation state and island tag, as raw bytes
 std::vector<unsigned char> state_of(const Scene& s) {
   std::vector<unsigned char> out;
   auto put = [&](const void* p, size_t n) {
@@ -123,6 +123,8 @@ std::vector<unsigned char> state_of(const Scene& s) {
     put(&b->getAngularVelocity(), sizeof(btVector3));
     const int a = b->getActivationState();
     put(&a, sizeof a);
+    const int island = b->getIslandTag();  // pooled_island_manager.hpp
+    put(&island, sizeof island);
   }
   return out;
 }
