@@ -78,10 +78,12 @@ bool Imu::step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, cons
   s.accel_B_mps2 = R_WB.transpose() * (a_W_mps2 + params_.gravity_mps2 * Vec3::UnitZ());
   if (params_.noise_enabled) {
     // fixed draw order per sample: gyro white, accel white, gyro bias step, accel bias step
-    s.gyro_B_radps += b_g_ + sigma_g_d_ * normal3(rng_);
-    s.accel_B_mps2 += b_a_ + sigma_a_d_ * normal3(rng_);
-    b_g_ += sigma_bg_d_ * normal3(rng_);
-    b_a_ += sigma_ba_d_ * normal3(rng_);
+    double n[12];
+    rng_.fill_normal(n, 12);
+    s.gyro_B_radps += b_g_ + sigma_g_d_ * Vec3(n[0], n[1], n[2]);
+    s.accel_B_mps2 += b_a_ + sigma_a_d_ * Vec3(n[3], n[4], n[5]);
+    b_g_ += sigma_bg_d_ * Vec3(n[6], n[7], n[8]);
+    b_a_ += sigma_ba_d_ * Vec3(n[9], n[10], n[11]);
   }
   last_ = s;
   out = s;

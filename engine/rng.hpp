@@ -83,17 +83,7 @@ class Rng {
 
   // xoshiro256** next()
   uint64_t operator()() { return next_u64(); }
-  uint64_t next_u64() {
-    const uint64_t result = rotl(s_[1] * 5, 7) * 9;
-    const uint64_t t = s_[1] << 17;
-    s_[2] ^= s_[0];
-    s_[3] ^= s_[1];
-    s_[1] ^= s_[2];
-    s_[0] ^= s_[3];
-    s_[2] ^= t;
-    s_[3] = rotl(s_[3], 45);
-    return result;
-  }
+  uint64_t next_u64() { return xoshiro_next(s_[0], s_[1], s_[2], s_[3]); }
 
   // uniform in [0, 1), 53 random bits
   double uniform() { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
@@ -110,10 +100,29 @@ class Rng {
   // mispredicted half the time: 3x slower).
   double normal() {
     const uint64_t u = next_u64();
-    const int i = static_cast<int>(u & 0xFF);  // layer
-    const double x = static_cast<double>(u >> 11) * 0x1.0p-53 * zig_->x[i];
-    if (x < zig_->x[i + 1]) [[likely]] return with_sign(x, u);  // inside the layer's core
+    int i;
+    double x;
+    if (in_core(u, x, i)) [[likely]] return with_sign(x, u);
     return normal_outside_core(u, x, i);
+  }
+
+  // out[0..n) = n successive normal() draws (the same numbers, in the same order), with the
+  // generator's state kept in registers between the draws of the common case
+  void fill_normal(double* out, int n) {
+    uint64_t s0 = s_[0], s1 = s_[1], s2 = s_[2], s3 = s_[3];
+    for (int k = 0; k < n; ++k) {
+      const uint64_t u = xoshiro_next(s0, s1, s2, s3);
+      int i;
+      double x;
+      if (in_core(u, x, i)) [[likely]] {
+        out[k] = with_sign(x, u);
+        continue;
+      }
+      s_[0] = s0, s_[1] = s1, s_[2] = s2, s_[3] = s3;
+      out[k] = normal_outside_core(u, x, i);
+      s0 = s_[0], s1 = s_[1], s2 = s_[2], s3 = s_[3];
+    }
+    s_[0] = s0, s_[1] = s1, s_[2] = s2, s_[3] = s3;
   }
 
   // N(mean, sigma²); sigma <= 0 returns mean without consuming draws
@@ -141,6 +150,27 @@ class Rng {
     return z;
   }
 
+  // xoshiro256** next() on a state held by the caller
+  static uint64_t xoshiro_next(uint64_t& s0, uint64_t& s1, uint64_t& s2, uint64_t& s3) {
+    const uint64_t result = rotl(s1 * 5, 7) * 9;
+    const uint64_t t = s1 << 17;
+    s2 ^= s0;
+    s3 ^= s1;
+    s1 ^= s2;
+    s0 ^= s3;
+    s2 ^= t;
+    s3 = rotl(s3, 45);
+    return result;
+  }
+
+  // (draw u) => layer i (bits 0-7) and x = a 53-bit uniform (bits 11-63) times its width;
+  // true when x lies inside the layer's core (98.8 % of the draws)
+  bool in_core(uint64_t u, double& x, int& i) const {
+    i = static_cast<int>(u & 0xFF);
+    x = static_cast<double>(u >> 11) * 0x1.0p-53 * zig_->x[i];
+    return x < zig_->x[i + 1];
+  }
+
   // x ≥ 0 with the sign of bit 8 of the draw u: −x when set
   static double with_sign(double x, uint64_t u) {
     return std::bit_cast<double>(std::bit_cast<uint64_t>(x) ^ ((u & 0x100) << 55));
@@ -162,9 +192,7 @@ class Rng {
       // the wedge between the layer's rectangle and the curve
       if (z.f[i] + uniform() * (z.f[i + 1] - z.f[i]) < std::exp(-0.5 * x * x)) return with_sign(x, u);
       u = next_u64();
-      i = static_cast<int>(u & 0xFF);
-      x = static_cast<double>(u >> 11) * 0x1.0p-53 * z.x[i];
-      if (x < z.x[i + 1]) return with_sign(x, u);
+      if (in_core(u, x, i)) return with_sign(x, u);
     }
   }
 

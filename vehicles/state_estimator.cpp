@@ -329,7 +329,8 @@ void StateEstimator::recompute_output() {
   out_.R = orthonormalized(out_.R);
 }
 
-// Optional first-order low-pass of ω_B and a_W, one IMU interval dt at a time.
+// Optional first-order low-pass of ω_B and a_W, one IMU interval dt at a time (called
+// only while one is on; it starts from the sample after it was switched on).
 void StateEstimator::filter_outputs(const ImuSample& s, double dt) {
   const Vec3 omega = s.gyro_B_radps - core_.b_g;
   const Vec3 accel = out_.R * (s.accel_B_mps2 - core_.b_a) - params_.gravity_mps2 * Vec3::UnitZ();
@@ -402,7 +403,7 @@ void StateEstimator::on_imu(const ImuSample& s) {
   propagate_mean(dt_out, out_.u, u, interval_uses_imu(out_.u, u, dt_out), out_.p, out_.v, out_.R);
   out_.t = s.t_s;
   out_.u = u;
-  filter_outputs(s, s.t_s - t_prev_imu);
+  if (params_.omega_lowpass_Hz > 0.0 || params_.accel_lowpass_Hz > 0.0) filter_outputs(s, s.t_s - t_prev_imu);
 }
 
 void StateEstimator::on_pose(const PoseSample& s) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <vector>
 
@@ -33,6 +34,25 @@ TEST(Rng, ACopyContinuesTheSameStream) {
   for (int i = 0; i < 100; ++i) a.normal();
   Rng b = a;
   for (int i = 0; i < 10000; ++i) ASSERT_EQ(a.normal(), b.normal());
+}
+
+TEST(Rng, FillNormalGivesTheDrawsOfNormalInOrder) {
+  // the IMU's batch of 12 normals per sample: the same stream as 12 normal() calls, bit
+  // for bit, also where a draw falls outside its layer's core (1.2 % of 48 000 draws: the
+  // wedge and the tail, which consume extra draws)
+  Rng a(21), b(21);
+  int beyond_3 = 0;
+  double batch[12];
+  for (int k = 0; k < 4000; ++k) {
+    b.fill_normal(batch, 12);
+    for (int j = 0; j < 12; ++j) {
+      const double x = a.normal();
+      ASSERT_EQ(std::bit_cast<uint64_t>(x), std::bit_cast<uint64_t>(batch[j])) << k << " " << j;
+      beyond_3 += std::abs(x) > 3.0;
+    }
+  }
+  EXPECT_GT(beyond_3, 0);  // ≈ 130 expected
+  EXPECT_EQ(a.next_u64(), b.next_u64());  // the same state afterwards
 }
 
 TEST(Rng, UniformIsInTheUnitIntervalWithTheRightMeanAndVariance) {
