@@ -23,8 +23,6 @@ PooledDynamicsWorld::PooledDynamicsWorld(btDispatcher* dispatcher, btBroadphaseI
   m_islandManager = new (btAlignedAlloc(sizeof(PooledIslandManager), 16)) PooledIslandManager(pool_);
 }
 
-bool PooledDynamicsWorld::parallel() const { return pool_ && pool_->parallel_for(n_bodies()); }
-
 bool PooledDynamicsWorld::pooled() const { return pool_ != nullptr; }
 
 bool PooledDynamicsWorld::ccd_this_step() const {

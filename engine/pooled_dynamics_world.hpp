@@ -73,8 +73,7 @@ class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
   static void kinematic_objects(void* self, int begin, int end, int worker);
   static void aabb_objects(void* self, int begin, int end, int worker);
 
-  bool parallel() const;       // the pool hands this many bodies to its workers
-  bool pooled() const;         // the passes below replace Bullet's loops (on the caller below the pool's threshold)
+  bool pooled() const;         // the passes below replace Bullet's loops (any pool size)
   bool ccd_this_step() const;  // a body with CCD seen by predict_bodies, or predictive manifolds
   int n_bodies() const { return m_nonStaticRigidBodies.size(); }
 
