@@ -89,7 +89,10 @@ class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
     btScalar base = -1, dt = -1, factor = 1;
     btScalar of(btScalar b, btScalar t);
   };
-  struct alignas(64) WorkerDamping {  // one per worker: no sharing between threads
+  // One per worker. Not aligned to a cache line on purpose: Bullet's class-specific new
+  // allocates its worlds 16-byte aligned, and an entry is written only when (d, dt) changes
+  // (the first step), so neighbouring workers do not contend for its line.
+  struct WorkerDamping {
     DampingFactor linear, angular;
   };
   // (body, its worker's factors) => btRigidBody::applyDamping (3.24) without additional damping
