@@ -284,6 +284,9 @@ struct World::VehicleSlot {
   VehicleDef def;
 
   VehicleId id(int index) const { return VehicleId{index, generation}; }
+  // something for the events pass after this step: a button change, or contact partners now
+  // or in the step before (the workers' WorkerReport and the pass itself ask it)
+  bool has_events() const { return buttons_changed != 0 || n_partners != 0 || n_partners_prev != 0; }
   // the stack runs at the end of step `step` (ticks counted from first_step)
   bool control_tick_at(int64_t step) const { return (step - first_step) % steps_per_tick == 0; }
 };
@@ -1348,7 +1351,7 @@ void World::post_update() {
   for (size_t vi = 0; any_events && vi < vehicles_.size(); ++vi) {
     VehicleSlot& s = *vehicles_[vi];
     if (!s.alive) continue;
-    if (s.buttons_changed == 0 && s.n_partners == 0 && s.n_partners_prev == 0) continue;  // nothing to report
+    if (!s.has_events()) continue;  // nothing to report
     VehicleSnapshot& sn = s.snap;
     for (int i = 0; i < sn.n_sensors; ++i) {
       if (!(s.buttons_changed >> i & 1u)) continue;
@@ -1446,7 +1449,7 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;
     w.post_update_vehicle(s, t, prof);
-    events = events || s.buttons_changed != 0 || s.n_partners != 0 || s.n_partners_prev != 0;
+    events = events || s.has_events();
     if (w.observer_) {
       const Clock::time_point t0 = prof ? Clock::now() : Clock::time_point{};
       w.observer_(w.observer_ctx_, s.snap.id, s.snap);

@@ -77,10 +77,10 @@ inline double orthonormality_error(const Mat3& R) {
 }
 
 // R is a finite rotation matrix: ‖RᵀR − I‖_max ≤ tol and |det R − 1| ≤ tol (the second
-// rejects reflections, det = −1; det R = (c0 × c1)·c2)
+// rejects reflections, det = −1)
 inline bool is_rotation(const Mat3& R, double tol = 1e-6) {
   if (!R.allFinite()) return false;
-  return orthonormality_error(R) <= tol && std::abs(R.col(0).cross(R.col(1)).dot(R.col(2)) - 1.0) <= tol;
+  return orthonormality_error(R) <= tol && std::abs(R.determinant() - 1.0) <= tol;
 }
 
 // Log: SO(3) → so(3), the rotation vector θ (angle in [0, π]) of a rotation M, through its

@@ -49,7 +49,7 @@ bool measurement_ok(const Measurement& m) {
   if (!std::isfinite(m.t_s) || !m.R_WB.allFinite() || !m.omega_B_radps.allFinite()) return false;
   if (m.pose_valid && (!m.p_W_m.allFinite() || !m.v_W_mps.allFinite())) return false;
   if (orthonormality_error(m.R_WB) > 1e-3) return false;
-  if (m.R_WB.col(0).cross(m.R_WB.col(1)).dot(m.R_WB.col(2)) < 0.5) return false;  // det R
+  if (m.R_WB.determinant() < 0.5) return false;
   if (m.n_sensors < 0 || m.n_sensors > kMaxSensors) return false;
   if (m.applied.valid && (!std::isfinite(m.applied.thrust_N) || !m.applied.torque_B_Nm.allFinite()))
     return false;

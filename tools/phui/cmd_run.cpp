@@ -15,6 +15,7 @@
 #include "engine/scenario.hpp"
 #include "engine/scenario_runner.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/parallel_min_option.hpp"
 #include "tools/phui/progress_line.hpp"
 
 namespace phui::cli {
@@ -71,10 +72,7 @@ int run(int argc, char** argv) {
   CLI::Option* seed_opt = app.add_option("--seed", seed, "replace the scenario's world seed");
   app.add_option("--threads,-j", threads, "threads for the per-vehicle work and Bullet's per-body loops (results are identical for any)")
       ->check(CLI::Range(1, 64));
-  app.add_option("--parallel-min", parallel_min,
-                 "passes over fewer vehicles or bodies run on one thread (0: every pass on --threads)")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 1 << 30));
+  add_parallel_min_option(app, parallel_min);
   app.add_flag("--realtime", realtime, "pace the simulation to wall-clock time");
   app.add_flag("--quiet", quiet, "no progress and no table: only failed expectations");
   try {

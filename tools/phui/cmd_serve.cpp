@@ -26,6 +26,7 @@
 #include "server/world_runner.hpp"
 #include "server/ws_server.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/parallel_min_option.hpp"
 
 namespace {
 
@@ -64,10 +65,7 @@ int serve_main(int argc, char** argv) {
   CLI::Option* seed_opt = app.add_option("--seed", seed, "replace the scenario's world seed");
   app.add_option("--threads,-j", threads, "threads for the per-vehicle work and Bullet's per-body loops (results are identical for any)")
       ->check(CLI::Range(1, 64));
-  app.add_option("--parallel-min", parallel_min,
-                 "passes over fewer vehicles or bodies run on one thread (0: every pass on --threads)")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 1 << 30));
+  phui::cli::add_parallel_min_option(app, parallel_min);
   std::vector<std::string> hardware;
   app.add_option("--hardware", hardware,
                  "attach a hardware link to a vehicle (repeatable): NAME=udp:LISTEN_PORT[:HOST:PORT] or "

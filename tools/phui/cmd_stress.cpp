@@ -28,6 +28,7 @@
 #include "engine/stress_world.hpp"
 #include "tools/phui/alloc_counter.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/parallel_min_option.hpp"
 #include "tools/phui/progress_line.hpp"
 
 namespace {
@@ -125,10 +126,7 @@ int run(int argc, char** argv) {
   app.add_option("--duration", c.duration_s, "simulated seconds")->capture_default_str();
   app.add_option("--threads,-j", c.threads, "threads for the per-vehicle work (results are identical for any)")
       ->capture_default_str();
-  app.add_option("--parallel-min", c.parallel_min_items,
-                 "passes over fewer vehicles or bodies run on one thread (0: every pass on --threads)")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 1 << 30));
+  add_parallel_min_option(app, c.parallel_min_items);
   CLI::Option* seed_opt = app.add_option("--seed", c.seed, "world seed (noise, avatar scripts)")->capture_default_str();
   app.add_option("--scenario", scenario_path,
                  "template scenario: its world, first vehicle and first avatar are replicated");
