@@ -634,7 +634,7 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
     s.stack->set_armed(def.armed);
     s.stack->reset(m);
     s.stack->set_trajectory(def.trajectory, t_now);
-    sn.telemetry = s.stack->telemetry();
+    s.stack->set_telemetry_storage(&sn.telemetry);  // ticks write the snapshot's directly
     // until the first tick the motors keep their initial speeds
     sn.command.rotor_speed_radps = s.plant->rotor_speed_radps();
     sn.command.thrust_N = sn.thrust_applied_N;
@@ -1582,8 +1582,7 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
     if (s.stack) {
       if (prof) s.stack->set_stage_times(&prof->stack);
       sn.command = s.stack->step(m, s.control_dt_s);
-      if (prof) s.stack->set_stage_times(nullptr);
-      sn.telemetry = s.stack->telemetry();
+      if (prof) s.stack->set_stage_times(nullptr);  // its telemetry is written into sn.telemetry
     } else {
       sn.command = Command{};
       sn.command.rotor_speed_radps = s.manual_cmd;

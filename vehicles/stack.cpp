@@ -96,7 +96,7 @@ struct Stack::Impl {
   Admittance admittance;
   GeometricTracker tracker;
   Command command;
-  StackTelemetry telemetry;
+  StackTelemetry* telemetry;  // &own_telemetry, or where set_telemetry_storage points
   bool armed = false;
   bool initialised = false;           // reset() has seen a usable measurement
   bool observer_needs_anchor = false;  // a gap: take the next sample as momentum reference
@@ -107,8 +107,9 @@ struct Stack::Impl {
   Vec3 last_p_W_m = Vec3::Zero();
   Mat3 last_R_WB = Mat3::Identity();   // its yaw is taken when needed (set_trajectory)
   StackStageTimes* stage_times = nullptr;  // profiling hook (set_stage_times)
+  StackTelemetry own_telemetry;  // last: not touched by step() while the storage is elsewhere
 
-  explicit Impl(const VehicleParams& p) : params(p), mixer(make_mixer_model(p)) {}
+  explicit Impl(const VehicleParams& p) : params(p), mixer(make_mixer_model(p)), telemetry(&own_telemetry) {}
 
   ObserverInput observer_input(const Measurement& m) const {
     ObserverInput in;
@@ -149,7 +150,7 @@ struct Stack::Impl {
   }
 
   const Command& step(const Measurement& m, double dt_s) {
-    StackTelemetry& tel = telemetry;
+    StackTelemetry& tel = *telemetry;
     const bool good = measurement_ok(m) && dt_s > 0.0 && std::isfinite(dt_s);
     if (good && !initialised) reset(m);
     if (!good || !initialised) {
@@ -334,9 +335,19 @@ void Stack::set_armed(bool armed) {
 
 bool Stack::armed() const { return impl_->armed; }
 const VehicleParams& Stack::params() const { return impl_->params; }
-const StackTelemetry& Stack::telemetry() const { return impl_->telemetry; }
+const StackTelemetry& Stack::telemetry() const { return *impl_->telemetry; }
 
-void Stack::prefetch() const { phui::prefetch(impl_.get(), sizeof(Impl)); }
+void Stack::set_telemetry_storage(StackTelemetry* out) {
+  StackTelemetry* to = out ? out : &impl_->own_telemetry;
+  if (to != impl_->telemetry) *to = *impl_->telemetry;
+  impl_->telemetry = to;
+}
+
+void Stack::prefetch() const {
+  const Impl* impl = impl_.get();
+  if (impl->telemetry == &impl->own_telemetry) return phui::prefetch(impl, sizeof(Impl));
+  prefetch_range(impl, &impl->own_telemetry);  // the telemetry's storage is the caller's
+}
 const Command& Stack::command() const { return impl_->command; }
 
 }  // namespace phui

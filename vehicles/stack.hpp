@@ -61,6 +61,12 @@ class Stack {
   const VehicleParams& params() const;
   const StackTelemetry& telemetry() const;
 
+  // Where step() writes its telemetry: *out from now on (nullptr: the stack's own storage,
+  // the default), starting from a copy of the current one. The World points it at the
+  // vehicle's snapshot, so that a tick writes its ~1.3 kB once instead of writing and then
+  // copying them. The caller keeps *out alive while it is set and writes nothing there.
+  void set_telemetry_storage(StackTelemetry* out);
+
   // Cache hint: asks the CPU to bring the stack's state into the cache ahead of a step()
   // (the ~4 kB that step() reads and writes). Never changes a result.
   void prefetch() const;
