@@ -312,6 +312,36 @@ TEST(Stack, DeterministicAcrossRuns) {
   EXPECT_EQ(a.second.split.F_dis_B, b.second.split.F_dis_B);
 }
 
+// set_telemetry_storage: the ticks write into the caller's storage (what telemetry()
+// returns), the same values as a stack writing its own; switching back copies it home.
+TEST(Stack, TelemetryStorageElsewhereHoldsTheSameTelemetry) {
+  Flight own, ext;
+  StackTelemetry storage;
+  ext.stack.set_telemetry_storage(&storage);
+  ASSERT_EQ(&ext.stack.telemetry(), &storage);
+  own.sim.F_ext_H = ext.sim.F_ext_H = Vec3(0.4, -0.2, 0.0);
+  for (int k = 0; k < 600; ++k) {
+    Measurement m = own.sim.measurement();
+    m.ring[2].active = k >= 200;
+    own.tick(m);
+    ext.tick(m);  // the same measurement: both stacks see identical input
+  }
+  const StackTelemetry& a = own.stack.telemetry();
+  EXPECT_EQ(storage.t_s, a.t_s);
+  EXPECT_EQ(storage.flags, a.flags);
+  EXPECT_EQ(storage.residual, a.residual);
+  EXPECT_EQ(storage.split.n_active, 1);
+  EXPECT_EQ(storage.split.F_int_B[0], a.split.F_int_B[0]);
+  EXPECT_EQ(storage.p_a_W, a.p_a_W);
+  EXPECT_EQ(storage.rotor_speed_radps, a.rotor_speed_radps);
+  ext.stack.set_telemetry_storage(nullptr);
+  EXPECT_NE(&ext.stack.telemetry(), &storage);
+  EXPECT_EQ(ext.stack.telemetry().residual, a.residual);
+  storage.residual.setConstant(7.0);  // no longer the stack's
+  ext.tick(own.sim.measurement());
+  EXPECT_EQ(storage.residual, Vec6::Constant(7.0));
+}
+
 // Jolt-style: the step allocates nothing, in steady flight with a push being split.
 TEST(Stack, ZeroHeapAllocationsPerStep) {
   Flight f;
