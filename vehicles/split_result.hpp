@@ -40,4 +40,10 @@ struct SplitResult {
   int iterations = 0;
 };
 
+// out = in, writing only the per-sensor entries below max(out.n_active, in.n_active): every
+// SplitResult holds zeros beyond its n_active (split_wrench's contract), so the rest already
+// agree. A result kept in memory that is not in cache (the World's snapshots) is then
+// rewritten in a few cache lines instead of all 704 bytes.
+void assign_split_result(SplitResult& out, const SplitResult& in);
+
 }  // namespace phui

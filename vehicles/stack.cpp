@@ -200,7 +200,7 @@ struct Stack::Impl {
     }
     const bool timed = split_in.n_active > 0;  // nothing pressed: nothing solved, nothing to time
     const auto t0 = timed ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
-    tel.split = split_wrench(params.ring, params.splitter, split_in);
+    assign_split_result(tel.split, split_wrench(params.ring, params.splitter, split_in));
     tel.split_solve_time_us =
         timed ? std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() : 0.0;
     if (tel.split.status == SplitStatus::Degenerate || tel.split.status == SplitStatus::SolverFailure)

@@ -578,5 +578,35 @@ TEST(WrenchSplitter, FastSolverIsDeterministic) {
   for (int i = 0; i < a.n_active; ++i) EXPECT_EQ(a.F_int_B[i], b.F_int_B[i]);
 }
 
+// assign_split_result writes only the entries below max(n_active) of both sides; over a
+// sequence of splits with n_active going up and down (and failures) the kept result
+// equals a whole copy in every entry, including the zeros beyond n_active.
+TEST(WrenchSplitter, AssignSplitResultEqualsAWholeCopy) {
+  Rng rng(42);
+  const RingParams ring = random_3d_ring(rng, 8);
+  const SplitterParams params = params_for(SplitSolver::Fast);
+  SplitResult kept;
+  for (int k = 0; k < 400; ++k) {
+    const int n_active = static_cast<int>(rng.next_u64() % 9);
+    SplitInput in = random_input_for(rng, ring, n_active);
+    if (k % 37 == 0) in.r[0] = std::nan("");  // degenerate: all disturbance
+    const SplitResult fresh = split_wrench(ring, params, in);
+    assign_split_result(kept, fresh);
+    ASSERT_EQ(kept.status, fresh.status);
+    ASSERT_EQ(kept.n_active, fresh.n_active);
+    ASSERT_EQ(kept.F_dis_B, fresh.F_dis_B);
+    ASSERT_EQ(kept.tau_dis_B, fresh.tau_dis_B);
+    ASSERT_EQ(kept.F_int_H, fresh.F_int_H);
+    ASSERT_EQ(kept.tau_int_B, fresh.tau_int_B);
+    ASSERT_EQ(kept.objective, fresh.objective);
+    ASSERT_EQ(kept.iterations, fresh.iterations);
+    for (int i = 0; i < kMaxSensors; ++i) {
+      ASSERT_EQ(kept.sensor[i], fresh.sensor[i]) << "k " << k << " entry " << i;
+      ASSERT_EQ(kept.F_int_B[i], fresh.F_int_B[i]) << "k " << k << " entry " << i;
+      ASSERT_EQ(kept.tau_int_z_B[i], fresh.tau_int_z_B[i]) << "k " << k << " entry " << i;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace phui
