@@ -1,5 +1,7 @@
 #include "engine/pooled_constraint_solver.hpp"
 
+#include "engine/bullet_body_math.hpp"
+
 namespace phui {
 
 void PooledConstraintSolver::convert_bodies(void* self, int begin, int end, int worker) {
@@ -27,7 +29,8 @@ void PooledConstraintSolver::convert_bodies(void* self, int begin, int end, int 
       sb.m_externalTorqueImpulse += body->computeGyroscopicImpulseImplicit_World(info.m_timeStep);
     }
     if (body->getFlags() & BT_ENABLE_GYROSCOPIC_FORCE_IMPLICIT_BODY) {
-      sb.m_externalTorqueImpulse += body->computeGyroscopicImpulseImplicit_Body(info.m_timeStep);
+      // btRigidBody::computeGyroscopicImpulseImplicit_Body, inlined (bullet_body_math.hpp)
+      sb.m_externalTorqueImpulse += gyroscopic_impulse_implicit_body(*body, info.m_timeStep);
     }
   }
   if (serial) s.serial_needed_[static_cast<size_t>(worker)] = 1;  // a worker may run several chunks
@@ -41,7 +44,9 @@ void PooledConstraintSolver::write_back_bodies(void* self, int begin, int end, i
 
 void PooledConstraintSolver::convertBodies(btCollisionObject** bodies, int numBodies,
                                            const btContactSolverInfo& info) {
-  if (!parallel(numBodies)) return btSequentialImpulseConstraintSolver::convertBodies(bodies, numBodies, info);
+  // the pass also on one thread (ThreadPool::run calls it inline): it is cheaper than
+  // Bullet's loop, whose gyroscopic term is a library call
+  if (!pool_) return btSequentialImpulseConstraintSolver::convertBodies(bodies, numBodies, info);
   bodies_ = bodies;
   info_ = &info;
   m_tmpSolverBodyPool.reserve(numBodies + 1);

@@ -8,6 +8,8 @@
 // bit-identical to the serial solver for any number of threads: body i of the batch gets
 // solver body i, as getOrInitSolverBody numbers them. A batch with a body that would map to
 // the shared fixed solver body (neither dynamic nor kinematic) is converted serially.
+// The conversion pass runs on one thread too (the pool calls it inline): its gyroscopic
+// term is Bullet's computed inline (bullet_body_math.hpp) instead of a library call.
 // Why: see pooled_dynamics_world.hpp — in a world of free-flying vehicles the solver's
 // per-body passes are most of what the solver does, and they keep each vehicle's body on
 // the core that owns the vehicle.

@@ -5,6 +5,7 @@
 #include <BulletCollision/BroadphaseCollision/btDbvtBroadphase.h>
 #include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
 
+#include "engine/bullet_body_math.hpp"
 #include "engine/pooled_island_manager.hpp"
 
 namespace phui {
@@ -86,7 +87,9 @@ void PooledDynamicsWorld::predict_bodies(void* self, int begin, int end, int wor
       } else {
         body->applyDamping(w.dt_);
       }
-      body->predictIntegratedTransform(w.dt_, body->getInterpolationWorldTransform());
+      // btRigidBody::predictIntegratedTransform, inlined (bullet_body_math.hpp)
+      integrate_transform(body->getWorldTransform(), body->getLinearVelocity(), body->getAngularVelocity(), w.dt_,
+                          body->getInterpolationWorldTransform());
     }
     if (body->getCcdSquareMotionThreshold() != btScalar(0)) {
       ccd = true;
@@ -104,14 +107,33 @@ void PooledDynamicsWorld::integrate_bodies(void* self, int begin, int end, int w
   // tail also deactivation, motion state and cleared forces (in Bullet's order per body)
   auto& w = *static_cast<PooledDynamicsWorld*>(self);
   if (!w.tail_fused_) {
-    if (end > begin) w.integrateTransformsInternal(&w.m_nonStaticRigidBodies[begin], end - begin, w.dt_);
+    for (int i = begin; i < end; ++i) w.integrate_body(i);
     return;
   }
   for (int i = begin; i < end; ++i) {
-    w.integrateTransformsInternal(&w.m_nonStaticRigidBodies[i], 1, w.dt_);
+    w.integrate_body(i);
     deactivate_bodies(self, i, i + 1, worker);
     motion_state_bodies(self, i, i + 1, worker);
     clear_force_bodies(self, i, i + 1, worker);
+  }
+}
+
+void PooledDynamicsWorld::integrate_body(int i) {
+  // integrateTransformsInternal's loop body (btDiscreteDynamicsWorld.cpp 3.24) for body i:
+  // hit fraction reset, and an active dynamic body moved to its integrated transform. Its
+  // CCD clamping needs a nonzero CCD threshold: such a body gets Bullet's own code.
+  btRigidBody* body = m_nonStaticRigidBodies[i];
+  if (body->getCcdSquareMotionThreshold() != btScalar(0)) {
+    integrateTransformsInternal(&m_nonStaticRigidBodies[i], 1, dt_);
+    return;
+  }
+  body->setHitFraction(1.f);
+  if (body->isActive() && (!body->isStaticOrKinematicObject())) {
+    btTransform predicted;
+    // btRigidBody::predictIntegratedTransform, inlined (bullet_body_math.hpp)
+    integrate_transform(body->getWorldTransform(), body->getLinearVelocity(), body->getAngularVelocity(), dt_,
+                        predicted);
+    body->setCenterOfMassTransform(predicted);  // all that proceedToTransform does
   }
 }
 

@@ -14,6 +14,8 @@
 // (gravity + prediction + hit fraction; integration + deactivation + motion state +
 // clearing in a single-substep stepSimulation without actions or tick callbacks): one
 // dispatch and one trip through the bodies' memory instead of several.
+// The transforms are predicted and integrated with Bullet's integrateTransform compiled
+// inline (bullet_body_math.hpp) instead of its library call; same bits.
 // The island manager's per-object passes run on the pool as well (pooled_island_manager.hpp).
 // Serial as in Bullet: the broadphase update, the narrowphase, the union-find over the
 // pairs, building and processing the islands, and the constraint solver.
@@ -72,6 +74,9 @@ class PooledDynamicsWorld : public btDiscreteDynamicsWorld {
   static void motion_state_bodies(void* self, int begin, int end, int worker);
   static void kinematic_objects(void* self, int begin, int end, int worker);
   static void aabb_objects(void* self, int begin, int end, int worker);
+
+  // (body i of m_nonStaticRigidBodies) => integrateTransformsInternal of that body alone
+  void integrate_body(int i);
 
   bool pooled() const;         // the passes below replace Bullet's loops (any pool size)
   bool ccd_this_step() const;  // a body with CCD seen by predict_bodies, or predictive manifolds
