@@ -11,6 +11,7 @@
 // vehicle-step <= 3x bare Bullet.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -115,6 +116,9 @@ struct Row {
   double bare_us = 0.0;
   double allocs_per_step = -1.0;
   double rtf = 0.0;
+  // BM_OursVsBare: rounds in alternation (median of the rounds' ratios; totals per side)
+  double paired_ratio = 0.0;
+  double paired_ours_us = 0.0, paired_bare_us = 0.0;
 };
 std::map<int, Row>& table() {
   static std::map<int, Row> t;
@@ -185,37 +189,39 @@ void BM_WorldHoverExactState(benchmark::State& state) {
 // The same bodies (VehiclePlant's compound shapes, mass, inertia) in a plain Bullet world
 // with the World's solver settings, stepped with the hover rotor wrench applied before each
 // step: what the physics alone costs.
-void BM_BareBullet(benchmark::State& state) {
-  const int n = static_cast<int>(state.range(0));
-  btDefaultCollisionConfiguration config;
-  btCollisionDispatcher dispatcher(&config);
-  btDbvtBroadphase broadphase;
-  btSequentialImpulseConstraintSolver solver;
-  btDiscreteDynamicsWorld world(&dispatcher, &broadphase, &solver, &config);
-  world.setGravity(btVector3(0, 0, -kGravity_mps2));
-  world.getSolverInfo().m_numIterations = 10;
-  world.getSolverInfo().m_solverMode = SOLVER_USE_WARMSTARTING | SOLVER_SIMD | SOLVER_USE_2_FRICTION_DIRECTIONS;
-  world.getDispatchInfo().m_deterministicOverlappingPairs = true;
-  world.setForceUpdateAllAabbs(false);
-  btBoxShape ground_shape(btVector3(500, 500, 0.5));
-  btRigidBody::btRigidBodyConstructionInfo gi(0.0, nullptr, &ground_shape);
-  gi.m_startWorldTransform.setIdentity();
-  gi.m_startWorldTransform.setOrigin(btVector3(0, 0, -0.5));
-  btRigidBody ground(gi);
-  world.addRigidBody(&ground);
-
-  const VehicleParams p = default_vehicle_params();
-  VehicleShapeCache shapes;  // shared between the bodies, as in the World
-  std::vector<std::unique_ptr<VehiclePlant>> plants;
-  plants.reserve(n);
-  for (int i = 0; i < n; ++i) {
-    plants.push_back(std::make_unique<VehiclePlant>(p, PlantDef{}, grid_position(i, n), Mat3::Identity(),
-                                                    Vec3::Zero(), Vec3::Zero(), kGravity_mps2, 0.001,
-                                                    shapes.get(p, PlantDef{})));
-    world.addRigidBody(plants.back()->body());
+class BareBullet {
+ public:
+  explicit BareBullet(int n) : dispatcher_(&config_), world_(&dispatcher_, &broadphase_, &solver_, &config_) {
+    world_.setGravity(btVector3(0, 0, -kGravity_mps2));
+    world_.getSolverInfo().m_numIterations = 10;
+    world_.getSolverInfo().m_solverMode = SOLVER_USE_WARMSTARTING | SOLVER_SIMD | SOLVER_USE_2_FRICTION_DIRECTIONS;
+    world_.getDispatchInfo().m_deterministicOverlappingPairs = true;
+    world_.setForceUpdateAllAabbs(false);
+    btRigidBody::btRigidBodyConstructionInfo gi(0.0, nullptr, &ground_shape_);
+    gi.m_startWorldTransform.setIdentity();
+    gi.m_startWorldTransform.setOrigin(btVector3(0, 0, -0.5));
+    ground_ = std::make_unique<btRigidBody>(gi);
+    world_.addRigidBody(ground_.get());
+    const VehicleParams p = default_vehicle_params();
+    plants_.reserve(n);
+    for (int i = 0; i < n; ++i) {
+      plants_.push_back(std::make_unique<VehiclePlant>(p, PlantDef{}, grid_position(i, n), Mat3::Identity(),
+                                                       Vec3::Zero(), Vec3::Zero(), kGravity_mps2, 0.001,
+                                                       shapes_.get(p, PlantDef{})));
+      world_.addRigidBody(plants_.back()->body());
+    }
   }
-  auto step = [&] {
-    for (auto& pl : plants) {
+  ~BareBullet() {
+    for (auto& pl : plants_) world_.removeRigidBody(pl->body());
+    world_.removeRigidBody(ground_.get());
+  }
+  BareBullet(const BareBullet&) = delete;
+  BareBullet& operator=(const BareBullet&) = delete;
+
+  // the rotor wrench of each body (phui's rotor model, as the World applies it), then one
+  // Bullet step of 1 ms
+  void step() {
+    for (auto& pl : plants_) {
       btRigidBody* b = pl->body();
       const RotorWrench rw = pl->rotor_wrench(Vec3::Zero(), Mat3::Identity(), Vec3::Zero(), Vec3::Zero(),
                                               Vec3::Zero(), std::numeric_limits<double>::quiet_NaN());
@@ -223,13 +229,29 @@ void BM_BareBullet(benchmark::State& state) {
       b->applyCentralForce(R.getColumn(2) * rw.thrust_N);
       b->applyTorque(R * btVector3(rw.torque_B_Nm.x(), rw.torque_B_Nm.y(), rw.torque_B_Nm.z()));
     }
-    world.stepSimulation(0.001, 0);
-  };
-  for (int k = 0; k < 500; ++k) step();
+    world_.stepSimulation(0.001, 0);
+  }
+
+ private:
+  btDefaultCollisionConfiguration config_;
+  btCollisionDispatcher dispatcher_;
+  btDbvtBroadphase broadphase_;
+  btSequentialImpulseConstraintSolver solver_;
+  btDiscreteDynamicsWorld world_;
+  btBoxShape ground_shape_{btVector3(500, 500, 0.5)};
+  std::unique_ptr<btRigidBody> ground_;
+  VehicleShapeCache shapes_;  // shared between the bodies, as in the World
+  std::vector<std::unique_ptr<VehiclePlant>> plants_;
+};
+
+void BM_BareBullet(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  BareBullet bare(n);
+  for (int k = 0; k < 500; ++k) bare.step();
   int64_t steps = 0;
   const double c0 = cpu_s();
   for (auto _ : state) {
-    step();
+    bare.step();
     ++steps;
   }
   const double cpu = cpu_s() - c0;
@@ -237,8 +259,56 @@ void BM_BareBullet(benchmark::State& state) {
   state.counters["us_per_vehicle_step_cpu"] = 1e6 * cpu / vsteps;
   state.counters["vehicle_steps_per_cpu_s"] = vsteps / cpu;
   table()[n].bare_us = 1e6 * cpu / vsteps;
-  for (auto& pl : plants) world.removeRigidBody(pl->body());
-  world.removeRigidBody(&ground);
+}
+
+// ---- ours and bare Bullet in alternation --------------------------------------------------
+
+// The ratio from one time window: rounds of ours (simulated sensors) and bare Bullet
+// alternate, each round >= 100 steps and ~50 000 vehicle-steps, after one untimed step that
+// brings the world back into the cache. The ratio is the median of the rounds' ratios, so a
+// slow spell of this VM (its speed drifts by up to 1.7x over minutes) hits both sides of a
+// round instead of one whole benchmark.
+void BM_OursVsBare(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  WorldDef wd;
+  wd.reserve_vehicles = n;
+  World w(wd);
+  for (int i = 0; i < n; ++i) {
+    if (!w.add_vehicle(hover_def(i, n, SensorMode::Simulated))) {
+      state.SkipWithError("add_vehicle failed");
+      return;
+    }
+  }
+  BareBullet bare(n);
+  w.step_for(0.5);
+  for (int k = 0; k < 500; ++k) bare.step();
+  const int round_steps = std::max(100, 50000 / n);
+  std::vector<double> ratios;
+  double cpu_ours = 0.0, cpu_bare = 0.0;
+  for (auto _ : state) {
+    w.step();
+    double c0 = cpu_s();
+    for (int k = 0; k < round_steps; ++k) w.step();
+    const double ours = cpu_s() - c0;
+    bare.step();
+    c0 = cpu_s();
+    for (int k = 0; k < round_steps; ++k) bare.step();
+    const double b = cpu_s() - c0;
+    cpu_ours += ours;
+    cpu_bare += b;
+    if (b > 0.0) ratios.push_back(ours / b);
+  }
+  if (ratios.empty()) return;
+  std::sort(ratios.begin(), ratios.end());
+  const double median = ratios[ratios.size() / 2];
+  const double vsteps = static_cast<double>(state.iterations()) * round_steps * n;
+  state.counters["ratio_median"] = median;
+  state.counters["ratio_min"] = ratios.front();
+  state.counters["ratio_max"] = ratios.back();
+  Row& r = table()[n];
+  r.paired_ratio = median;
+  r.paired_ours_us = 1e6 * cpu_ours / vsteps;
+  r.paired_bare_us = 1e6 * cpu_bare / vsteps;
 }
 
 BENCHMARK(BM_SingleVehicle_TruthSensing)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
@@ -246,6 +316,7 @@ BENCHMARK(BM_SingleVehicle_SimulatedSensors)->MinTime(1.0)->Unit(benchmark::kMic
 BENCHMARK(BM_WorldHover)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WorldHoverExactState)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_BareBullet)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_OursVsBare)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->Iterations(21)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace phui
@@ -261,13 +332,17 @@ int main(int argc, char** argv) {
   if (!table().empty()) {
     std::printf("\nWorld vs bare Bullet: 1 kHz physics, stacks at 500 Hz, simulated mocap + IMU + estimator,\n"
                 "hovering 2 m apart; thread CPU time per vehicle-step; RTF = simulated s per CPU s\n");
-    std::printf("%6s  %16s  %16s  %7s  %10s  %12s  %18s  %11s\n", "N", "ours us/veh-step", "bare us/veh-step",
-                "ratio", "RTF (x)", "allocs/step", "exact-state us/v-s", "exact ratio");
+    std::printf("%6s  %16s  %16s  %7s  %10s  %12s  %18s  %11s  %27s\n", "N", "ours us/veh-step", "bare us/veh-step",
+                "ratio", "RTF (x)", "allocs/step", "exact-state us/v-s", "exact ratio",
+                "alternating: ours/bare us");
     for (const auto& [n, r] : table()) {
-      std::printf("%6d  %16.3f  %16.3f  %7.2f  %10.1f  %12.2f  %18.3f  %11.2f\n", n, r.ours_us, r.bare_us,
-                  r.bare_us > 0.0 ? r.ours_us / r.bare_us : 0.0, r.rtf, r.allocs_per_step, r.truth_us,
-                  r.bare_us > 0.0 ? r.truth_us / r.bare_us : 0.0);
+      std::printf("%6d  %16.3f  %16.3f  %7.2f  %10.1f  %12.2f  %18.3f  %11.2f  %9.3f/%.3f ratio %5.2f\n", n,
+                  r.ours_us, r.bare_us, r.bare_us > 0.0 ? r.ours_us / r.bare_us : 0.0, r.rtf, r.allocs_per_step,
+                  r.truth_us, r.bare_us > 0.0 ? r.truth_us / r.bare_us : 0.0, r.paired_ours_us, r.paired_bare_us,
+                  r.paired_ratio);
     }
+    std::printf("ratio: separate benchmarks (minutes apart); alternating: BM_OursVsBare, rounds of ours and bare\n"
+                "in turn, the median of the rounds' ratios. Target: ratio <= 3.\n");
   }
   if (phui::g_single_rtf_truth > 0.0 || phui::g_single_rtf_sim > 0.0) {
     std::printf("single vehicle real-time factor (CPU): %.0fx (exact state), %.0fx (simulated mocap + IMU + estimator); target >= 300x\n",
