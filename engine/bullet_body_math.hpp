@@ -5,11 +5,14 @@
 // Which: btTransformUtil::integrateTransform (a body's predicted and integrated transform,
 // twice per body and step) and btRigidBody::computeGyroscopicImpulseImplicit_Body (the
 // solver's implicit gyroscopic term, once), with the helpers they call: btMatrix3x3's
-// getRotation, setRotation and solve33, quatRotate, btQuaternion::safeNormalize.
+// getRotation, setRotation and solve33, quatRotate, btQuaternion::safeNormalize; and
+// btCompoundShape::getAabb (a vehicle's AABB, twice per body and step: current and
+// predicted transform).
 // Why: in Debian's libBulletDynamics-float64 these are calls (and the helpers are calls from
 // them) that spill and reload their operands, ~390 and ~540 instructions per body; compiled
 // here they inline into the passes (the two big ones forced: GCC would otherwise keep
-// integrate_transform, used by two passes, out of line).
+// integrate_transform, used by two passes, out of line). btCompoundShape::getAabb is a
+// virtual call into libBulletCollision-float64 (~132 instructions).
 // Bit-identical: each function transcribes Bullet 3.24's source as Debian builds it (double
 // precision, x86-64 without SSE_IN_API: the scalar branches of LinearMath; no FMA, so no
 // contraction) — the same operations on the same operands in the same order, including the
@@ -18,8 +21,9 @@
 // different products, and glibc's sincos is not guaranteed to give sin's and cos's bits).
 // Bullet's own SIMD_FORCE_INLINE primitives (btVector3 and btMatrix3x3 arithmetic, the
 // quaternion product, btDot, btCross) are used as they are: they compile to the same
-// operations in the library and here. Checked by the tests PooledBullet.* (every transform
-// and velocity equal to Bullet's step after every step).
+// operations in the library and here. Checked by the tests PooledBullet.* (every transform,
+// velocity and broadphase AABB equal to Bullet's step after every step; compound bodies among
+// them).
 #include <btBulletDynamicsCommon.h>
 
 namespace phui {
@@ -154,6 +158,48 @@ inline btVector3 local_inertia(const btRigidBody& body) {
   omegab = omegab - omega_div;
   const btVector3 omega2 = quat_rotate(q, omegab);
   return omega2 - omega1;
+}
+
+// btCompoundShape's local AABB (the children's, without the margin): protected members with
+// no accessor, read through pointers to members formed in a derived class (never instantiated)
+struct CompoundShapeLocalAabb : btCompoundShape {
+  static const btVector3& min_of(const btCompoundShape& s) { return s.*(&CompoundShapeLocalAabb::m_localAabbMin); }
+  static const btVector3& max_of(const btCompoundShape& s) { return s.*(&CompoundShapeLocalAabb::m_localAabbMax); }
+};
+
+// btCompoundShape::getAabb, in two parts: the local box (its first half: the children's local
+// AABB as half extents grown by the margin, and centre; a function of the shape alone, so the
+// AABB pass computes it once for an object's two transforms), then its world AABB under trans
+// (getAabb(trans) is compound_aabb(compound_local_box(shape), trans)).
+// Only for a shape whose dynamic type is exactly btCompoundShape (a derived class may override
+// getAabb or getMargin): its getMargin is btCompoundShape's, called here without dispatch.
+struct CompoundLocalBox {
+  btVector3 half_extents;  // margin included
+  btVector3 center;
+};
+
+inline CompoundLocalBox compound_local_box(const btCompoundShape& shape) {
+  const btVector3& localAabbMin = CompoundShapeLocalAabb::min_of(shape);
+  const btVector3& localAabbMax = CompoundShapeLocalAabb::max_of(shape);
+  btVector3 localHalfExtents = btScalar(0.5) * (localAabbMax - localAabbMin);
+  btVector3 localCenter = btScalar(0.5) * (localAabbMax + localAabbMin);
+  // avoid an illegal AABB when there are no children
+  if (!shape.getNumChildShapes()) {
+    localHalfExtents.setValue(0, 0, 0);
+    localCenter.setValue(0, 0, 0);
+  }
+  const btScalar margin = shape.btCompoundShape::getMargin();
+  localHalfExtents += btVector3(margin, margin, margin);
+  return {localHalfExtents, localCenter};
+}
+
+inline void compound_aabb(const CompoundLocalBox& box, const btTransform& trans, btVector3& aabbMin,
+                          btVector3& aabbMax) {
+  const btMatrix3x3 abs_b = trans.getBasis().absolute();
+  const btVector3 center = trans(box.center);
+  const btVector3 extent = box.half_extents.dot3(abs_b[0], abs_b[1], abs_b[2]);
+  aabbMin = center - extent;
+  aabbMax = center + extent;
 }
 
 }  // namespace phui

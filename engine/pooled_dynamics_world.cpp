@@ -1,6 +1,7 @@
 #include "engine/pooled_dynamics_world.hpp"
 
 #include <new>
+#include <typeinfo>
 
 #include <BulletCollision/BroadphaseCollision/btDbvtBroadphase.h>
 #include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
@@ -185,12 +186,28 @@ void PooledDynamicsWorld::aabb_objects(void* self, int begin, int end, int /*wor
     ObjectAabb& a = w.aabbs_[i];
     a.update = w.m_forceUpdateAllAabbs || obj->isActive();
     if (!a.update) continue;
-    obj->getCollisionShape()->getAabb(obj->getWorldTransform(), a.min, a.max);
+    const btCollisionShape* shape = obj->getCollisionShape();
+    // btCompoundShape::getAabb inlined (bullet_body_math.hpp) when the shape is exactly a
+    // btCompoundShape (the vehicles'; its shape type first: typeid's comparison may compare
+    // names for other types), its local box computed once for both transforms; else the
+    // virtual call
+    const bool compound =
+        shape->getShapeType() == COMPOUND_SHAPE_PROXYTYPE && typeid(*shape) == typeid(btCompoundShape);
+    CompoundLocalBox box;
+    if (compound) box = compound_local_box(*static_cast<const btCompoundShape*>(shape));
+    auto shape_aabb = [shape, compound, &box](const btTransform& t, btVector3& min, btVector3& max) {
+      if (compound) {
+        compound_aabb(box, t, min, max);
+      } else {
+        shape->getAabb(t, min, max);
+      }
+    };
+    shape_aabb(obj->getWorldTransform(), a.min, a.max);
     a.min -= margin;
     a.max += margin;
     if (continuous && obj->getInternalType() == btCollisionObject::CO_RIGID_BODY && !obj->isStaticOrKinematicObject()) {
       btVector3 min2, max2;
-      obj->getCollisionShape()->getAabb(obj->getInterpolationWorldTransform(), min2, max2);
+      shape_aabb(obj->getInterpolationWorldTransform(), min2, max2);
       min2 -= margin;
       max2 += margin;
       a.min.setMin(min2);

@@ -15,7 +15,9 @@
 // clearing in a single-substep stepSimulation without actions or tick callbacks): one
 // dispatch and one trip through the bodies' memory instead of several.
 // The transforms are predicted and integrated with Bullet's integrateTransform compiled
-// inline (bullet_body_math.hpp) instead of its library call; same bits.
+// inline (bullet_body_math.hpp) instead of its library call, and the AABB of a shape that is
+// exactly a btCompoundShape (the vehicles') with btCompoundShape::getAabb compiled inline
+// instead of the virtual call; same bits.
 // The island manager's per-object passes run on the pool as well (pooled_island_manager.hpp).
 // Serial as in Bullet: the broadphase update, the narrowphase, the union-find over the
 // pairs, building and processing the islands, and the constraint solver.

@@ -2,14 +2,16 @@
 // engine/pooled_constraint_solver.hpp) is Bullet's step, bit for bit.
 //  - A pile of boxes and spheres dropped on the ground (contacts, friction, stacking), a
 //    kinematic paddle sweeping through it, bodies with damping and the implicit gyroscopic
-//    term, deactivation enabled so that resting bodies fall asleep: stepped by Bullet's own
+//    term, deactivation enabled so that resting bodies fall asleep, and compound bodies (two
+//    offset boxes, one turned; the pooled AABB pass computes btCompoundShape's AABB inline)
+//    dropped onto the pile, plus a static compound without children: stepped by Bullet's own
 //    btDiscreteDynamicsWorld and btSequentialImpulseConstraintSolver, and by the pooled pair
 //    with 1 (its passes on the calling thread), 2 and 3 threads. Every transform, velocity,
-//    activation state and island tag is equal to the last bit after every step.
+//    activation state, island tag and broadphase AABB is equal to the last bit after every step.
 //  - The same with a CCD body (the pooled integration then runs Bullet's serial code), and
 //    with Bullet's fixed-step loop of several substeps per call.
-//  - The scene must really contain contacts and a body that fell asleep, or those paths
-//    would not be compared.
+//  - The scene must really contain contacts (compound bodies' among them) and a body that
+//    fell asleep, or those paths would not be compared.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -36,6 +38,10 @@ struct Scene {
   btBoxShape box_shape{btVector3(0.2, 0.15, 0.1)};
   btSphereShape sphere_shape{0.12};
   btBoxShape paddle_shape{btVector3(0.05, 1.0, 0.3)};
+  btBoxShape bar_shape{btVector3(0.12, 0.05, 0.04)};
+  btBoxShape cube_shape{btVector3(0.06, 0.06, 0.06)};
+  btCompoundShape dumbbell_shape;  // children added in the constructor
+  btCompoundShape empty_shape;     // no children: btCompoundShape::getAabb's special case
   std::vector<std::unique_ptr<btRigidBody>> bodies;
   btRigidBody* paddle = nullptr;
   int steps = 0;
@@ -55,6 +61,17 @@ struct Scene {
     }
     world->setGravity(btVector3(0, 0, -9.81));
     world->getDispatchInfo().m_deterministicOverlappingPairs = true;
+    {
+      btTransform T;
+      T.setIdentity();
+      T.setOrigin(btVector3(-0.1, 0.02, 0));
+      dumbbell_shape.addChildShape(T, &bar_shape);
+      T.setRotation(btQuaternion(btVector3(0.3, 0.2, 1).normalized(), 0.7));
+      T.setOrigin(btVector3(0.13, -0.03, 0.05));
+      dumbbell_shape.addChildShape(T, &cube_shape);
+      dumbbell_shape.setMargin(0.003);  // added to the local AABB's half extents
+      empty_shape.setMargin(0.01);
+    }
     add(0.0, &ground_shape, btVector3(0, 0, -0.5));
     for (int i = 0; i < 40; ++i) {  // a loose pile: 5 x 4 columns, two layers
       const btVector3 p(0.45 * (i % 5) - 0.9, 0.4 * ((i / 5) % 4) - 0.6, 0.3 + 0.35 * (i / 20) + 0.01 * i);
@@ -69,6 +86,15 @@ struct Scene {
         b->setCcdSweptSphereRadius(0.05);
       }
     }
+    for (int i = 0; i < 8; ++i) {  // compound bodies dropped onto the pile, turned
+      btRigidBody* b = add(0.4, &dumbbell_shape, btVector3(0.5 * (i % 4) - 0.75, 0.5 * (i / 4) - 0.25, 1.2 + 0.05 * i));
+      btTransform T = b->getWorldTransform();
+      T.setRotation(btQuaternion(btVector3(0.1 * i, 1, 0.5).normalized(), 0.4 * i));
+      b->setWorldTransform(T);
+      b->setAngularVelocity(btVector3(0.4, -0.3 * (i % 3), 0.2 * i));
+      if (i % 3 == 1) b->setDamping(0.1, 0.2);
+    }
+    add(0.0, &empty_shape, btVector3(4.0, 4.0, 1.0));  // static, away from the pile
     paddle = add(0.0, &paddle_shape, btVector3(-3.0, 0, 0.3));
     paddle->setCollisionFlags(paddle->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
     paddle->setActivationState(DISABLE_DEACTIVATION);
@@ -108,7 +134,9 @@ struct Scene {
   }
 };
 
-// every body's transform, velocities, activation state and island tag, as raw bytes
+// every body's transform, velocities, activation state, island tag and broadphase AABB
+// (the AABB pass's result: updateSingleAabb's bounds, grown by the contact threshold and
+// over the predicted transform), as raw bytes
 std::vector<unsigned char> state_of(const Scene& s) {
   std::vector<unsigned char> out;
   auto put = [&](const void* p, size_t n) {
@@ -125,6 +153,9 @@ std::vector<unsigned char> state_of(const Scene& s) {
     put(&a, sizeof a);
     const int island = b->getIslandTag();  // pooled_island_manager.hpp
     put(&island, sizeof island);
+    const btBroadphaseProxy* proxy = b->getBroadphaseHandle();
+    put(&proxy->m_aabbMin, sizeof(btVector3));
+    put(&proxy->m_aabbMax, sizeof(btVector3));
   }
   return out;
 }
@@ -136,7 +167,7 @@ void expect_same_as_bullet(bool ccd) {
   // partitions, slow) with Bullet's applyDamping, over the landing and the start of the sweep
   Scene ref(0, ccd);
   Scene one(1, ccd, true), two(2, ccd, true), three(3, ccd);
-  int max_manifolds = 0, sleeping = 0;
+  int max_manifolds = 0, sleeping = 0, compound_contacts = 0;
   for (int k = 0; k < 3000; ++k) {
     ref.step();
     const std::vector<unsigned char> want = state_of(ref);
@@ -149,10 +180,18 @@ void expect_same_as_bullet(bool ccd) {
       ASSERT_EQ(state_of(three), want) << "3 threads, step " << k;
     }
     max_manifolds = std::max(max_manifolds, ref.dispatcher.getNumManifolds());
+    for (int m = 0; m < ref.dispatcher.getNumManifolds(); ++m) {
+      const btPersistentManifold* pm = ref.dispatcher.getManifoldByIndexInternal(m);
+      if (pm->getNumContacts() > 0 && (pm->getBody0()->getCollisionShape() == &ref.dumbbell_shape ||
+                                       pm->getBody1()->getCollisionShape() == &ref.dumbbell_shape)) {
+        ++compound_contacts;
+      }
+    }
   }
   for (const auto& b : ref.bodies) sleeping += b->getActivationState() == ISLAND_SLEEPING ? 1 : 0;
   EXPECT_GT(max_manifolds, 20);  // the pile touched the ground and itself
   EXPECT_GT(sleeping, 0);        // and came to rest (deactivation compared too)
+  EXPECT_GT(compound_contacts, 0);  // the compound bodies landed on it
 }
 
 TEST(PooledBullet, StepIsBulletsStepBitForBit) { expect_same_as_bullet(false); }
