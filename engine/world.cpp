@@ -244,6 +244,11 @@ struct World::VehicleSlot {
   int n_partners = 0, n_partners_prev = 0;
   int n_ring_F = 0;
   bool ring_eager = false;
+  // ring_load is RingLoad{} (nothing added since its reset), and the snapshot's ring forces
+  // are the zeros copied from such a load: a step without ring contacts then neither resets
+  // nor copies them (their lines stay out of the cache)
+  bool ring_load_zero = true;
+  bool ring_force_zero = true;
 
   // manual control
   std::array<double, kNumRotors> manual_cmd{};
@@ -322,7 +327,10 @@ struct World::QueuedCommand {
 void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
   // (slot) => its hot lines requested: header, snapshot state, the nominal params used by
   // the truth (post) or the drag params (pre); see VehicleSlot's layout
-  prefetch_range(&s, &s.ring_F_B);
+  prefetch_range(&s, &s.ring_load);
+  prefetch_range(&s.button_overrides, &s.ring_F_B);
+  const bool ring_loaded = !s.ring_load_zero || !s.ring_force_zero;  // else neither is touched
+  if (ring_loaded) prefetch(&s.ring_load, sizeof(RingLoad));
   const VehicleSnapshot& sn = s.snap;
   prefetch(&sn.command, sizeof(Command));
   prefetch(&sn.contacts_not_listed, sizeof(int) + sizeof(Vec3));
@@ -330,7 +338,9 @@ void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
   prefetch(&s.def.airframe_drag);
   if (!post) return;
   prefetch_range(&sn, &sn.measurement);
-  prefetch_range(&sn.rotor_speed_radps, &sn.contacts);
+  prefetch_range(&sn.rotor_speed_radps, &sn.ring_force_N);
+  if (ring_loaded) prefetch(&sn.ring_force_N, sizeof(sn.ring_force_N));
+  prefetch_range(&sn.ring_reading, &sn.contacts);
   prefetch(&s.def.nominal.mass_kg, sizeof(double));
   prefetch(&s.def.nominal.inertia_diag_kgm2, sizeof(Vec3));
   prefetch(&s.def.nominal.gravity_mps2, sizeof(double));
@@ -1123,6 +1133,7 @@ void World::pre_update() {
       s.F_int_W += grip.F_on_vehicle_W_N;
       s.tau_int_B += tau_B;
       s.ring_model->add_contact(s.R0.transpose() * grip.F_on_vehicle_W_N, s.ring_load);
+      s.ring_load_zero = false;
       VehicleSnapshot& sn = s.snap;
       if (sn.n_contacts < kMaxContactsPerVehicle) {
         VehicleContact& c = sn.contacts[sn.n_contacts++];
@@ -1158,7 +1169,10 @@ void World::pre_step_state(VehicleSlot& s) {
   s.tau_int_B.setZero();
   s.F_contact_W.setZero();
   s.tau_contact_W.setZero();
-  s.ring_load = RingLoad{};
+  if (!s.ring_load_zero) {
+    s.ring_load = RingLoad{};
+    s.ring_load_zero = true;
+  }
   s.n_ring_F = 0;
   s.ring_eager = false;
   s.snap.n_contacts = 0;
@@ -1296,11 +1310,13 @@ void World::post_update() {
             const Vec3 F_B = s.R0.transpose() * F;
             if (!s.ring_eager && s.n_ring_F == kRingContactBuffer) {
               for (int q = 0; q < s.n_ring_F; ++q) s.ring_model->add_contact(s.ring_F_B[q], s.ring_load);
+              s.ring_load_zero = false;
               s.n_ring_F = 0;
               s.ring_eager = true;
             }
             if (s.ring_eager) {
               s.ring_model->add_contact(F_B, s.ring_load);
+              s.ring_load_zero = false;
             } else {
               s.ring_F_B[s.n_ring_F++] = F_B;
             }
@@ -1509,8 +1525,12 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
 
   // ring: the step's ring contacts (in manifold order) → true pressing forces → readings
   for (int k = 0; k < s.n_ring_F; ++k) s.ring_model->add_contact(s.ring_F_B[k], s.ring_load);
-  for (int i = 0; i < kMaxSensors; ++i) sn.ring_force_N[i] = i < sn.n_sensors ? s.ring_load.f_N[i] : 0.0;
-  sn.ring_unsupported_B_N = s.ring_load.unsupported_B_N;
+  if (s.n_ring_F > 0) s.ring_load_zero = false;
+  if (!s.ring_load_zero || !s.ring_force_zero) {  // else: zeros already
+    for (int i = 0; i < kMaxSensors; ++i) sn.ring_force_N[i] = i < sn.n_sensors ? s.ring_load.f_N[i] : 0.0;
+    sn.ring_unsupported_B_N = s.ring_load.unsupported_B_N;
+    s.ring_force_zero = s.ring_load_zero;
+  }
   s.ring_sensor->update(t, sn.ring_force_N);
   const auto& sensed = s.ring_sensor->readings();
   std::array<SensorReading, kMaxSensors> readings = sensed;
