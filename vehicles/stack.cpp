@@ -32,6 +32,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <stdexcept>
 
 #include "vehicles/admittance.hpp"
 #include "vehicles/geometric_tracker.hpp"
@@ -89,8 +90,7 @@ AdmittanceInput desired_input(const DesiredState& d, const Vec3& F_int_W) {
 }  // namespace
 
 struct Stack::Impl {
-  VehicleParams params;
-  MixerModel mixer;
+  std::shared_ptr<const StackModel> model;  // params and mixer, shared by identical vehicles
   ResidualObserver observer;
   TrajectoryGenerator trajectory;
   Admittance admittance;
@@ -109,14 +109,16 @@ struct Stack::Impl {
   StackStageTimes* stage_times = nullptr;  // profiling hook (set_stage_times)
   StackTelemetry own_telemetry;  // last: not touched by step() while the storage is elsewhere
 
-  explicit Impl(const VehicleParams& p) : params(p), mixer(make_mixer_model(p)), telemetry(&own_telemetry) {}
+  explicit Impl(std::shared_ptr<const StackModel> m) : model(std::move(m)), telemetry(&own_telemetry) {}
+
+  const VehicleParams& params() const { return model->params; }
 
   ObserverInput observer_input(const Measurement& m) const {
     ObserverInput in;
     in.v_W_mps = m.pose_valid ? m.v_W_mps : Vec3::Zero();
     in.R_WB = m.R_WB;
     in.omega_B_radps = m.omega_B_radps;
-    if (params.observer.use_measured_wrench && m.applied.valid) {
+    if (params().observer.use_measured_wrench && m.applied.valid) {
       const AppliedWrench& prev = applied_prev.valid ? applied_prev : m.applied;
       in.thrust_N = 0.5 * (prev.thrust_N + m.applied.thrust_N);
       in.torque_B_Nm = 0.5 * (prev.torque_B_Nm + m.applied.torque_B_Nm);
@@ -138,7 +140,7 @@ struct Stack::Impl {
       torque_achievable_B_Nm = m.applied.torque_B_Nm;
     }
     applied_prev = m.applied;
-    observer.reset(params, observer_input(m));  // r = 0, Q(0) = momentum now (eq. 20)
+    observer.reset(params(), observer_input(m));  // r = 0, Q(0) = momentum now (eq. 20)
     trajectory.reset(m.p_W_m, yaw_of(m.R_WB));
     admittance.reset(m.p_W_m, Vec3::Zero(), desired_input(trajectory.evaluate(m.t_s), Vec3::Zero()));
     tracker.reset();
@@ -170,10 +172,10 @@ struct Stack::Impl {
     const ObserverInput obs_in = observer_input(m);
     if (m.pose_valid) {
       if (observer_needs_anchor) {
-        observer.reanchor(params, obs_in);
+        observer.reanchor(params(), obs_in);
         observer_needs_anchor = false;
       } else {
-        observer.step(params, obs_in, dt_s);
+        observer.step(params(), obs_in, dt_s);
       }
       have_pose = true;
       last_p_W_m = m.p_W_m;
@@ -190,7 +192,7 @@ struct Stack::Impl {
     SplitInput split_in;
     split_in.r = tel.residual;
     split_in.R_HB = R_HB;
-    const int n_ring = std::min<int>(std::min<int>(m.n_sensors, static_cast<int>(params.ring.sensors.size())),
+    const int n_ring = std::min<int>(std::min<int>(m.n_sensors, static_cast<int>(params().ring.sensors.size())),
                                      kMaxSensors);
     for (int i = 0; i < n_ring; ++i) {
       if (!m.ring[i].active) continue;
@@ -200,7 +202,7 @@ struct Stack::Impl {
     }
     const bool timed = split_in.n_active > 0;  // nothing pressed: nothing solved, nothing to time
     const auto t0 = timed ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
-    assign_split_result(tel.split, split_wrench(params.ring, params.splitter, split_in));
+    assign_split_result(tel.split, split_wrench(params().ring, params().splitter, split_in));
     tel.split_solve_time_us =
         timed ? std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() : 0.0;
     if (tel.split.status == SplitStatus::Degenerate || tel.split.status == SplitStatus::SolverFailure)
@@ -228,7 +230,7 @@ struct Stack::Impl {
     } else if (!m.pose_valid) {
       adm = &admittance.hold(adm_in);
     } else {
-      adm = &admittance.step(params.admittance, adm_in, dt_s);
+      adm = &admittance.step(params().admittance, adm_in, dt_s);
       if (adm->limited) flags |= kFlagReferenceLimited;
     }
     tel.F_a_W = adm->F_a_W_N;
@@ -252,7 +254,7 @@ struct Stack::Impl {
     trk_in.tau_dis_B_Nm = tel.split.tau_dis_B;
     trk_in.position_valid = m.pose_valid;
     trk_in.integrate = armed;
-    const TrackerOutput trk = tracker.step(params, trk_in, dt_s);
+    const TrackerOutput trk = tracker.step(params(), trk_in, dt_s);
     if (trk.tilt_limited) flags |= kFlagTiltLimited;
     if (trk.integrator_clamped) flags |= kFlagIntegratorClamped;
     tel.e_p_W = trk.e_p_W_m;
@@ -267,7 +269,7 @@ struct Stack::Impl {
 
     // 6. mixer
     if (armed) {
-      const MixerOutput mixed = mix(mixer, trk.thrust_N, trk.torque_B_Nm);
+      const MixerOutput mixed = mix(model->mixer, trk.thrust_N, trk.torque_B_Nm);
       if (mixed.saturated) flags |= kFlagMixerSaturated;
       command.rotor_speed_radps = mixed.rotor_speed_radps;
       command.thrust_N = mixed.thrust_N;
@@ -294,7 +296,11 @@ struct Stack::Impl {
   }
 };
 
-Stack::Stack(const VehicleParams& params) : impl_(std::make_unique<Impl>(params)) {}
+Stack::Stack(const VehicleParams& params) : Stack(std::make_shared<const StackModel>(params)) {}
+Stack::Stack(std::shared_ptr<const StackModel> model) {
+  if (!model) throw std::invalid_argument("Stack: null StackModel");
+  impl_ = std::make_unique<Impl>(std::move(model));
+}
 Stack::~Stack() = default;
 Stack::Stack(Stack&&) noexcept = default;
 Stack& Stack::operator=(Stack&&) noexcept = default;
@@ -321,9 +327,10 @@ void Stack::set_trajectory(const TrajectorySpec& spec, double t_now_s) {
   s.admittance.rebase(desired_input(s.trajectory.evaluate(t_now_s), Vec3::Zero()));
 }
 
-void Stack::set_params(const VehicleParams& params) {
-  impl_->params = params;
-  impl_->mixer = make_mixer_model(params);
+void Stack::set_params(const VehicleParams& params) { impl_->model = std::make_shared<const StackModel>(params); }
+
+void Stack::set_model(std::shared_ptr<const StackModel> model) {
+  if (model) impl_->model = std::move(model);
 }
 
 void Stack::set_stage_times(StackStageTimes* times) { impl_->stage_times = times; }
@@ -334,7 +341,8 @@ void Stack::set_armed(bool armed) {
 }
 
 bool Stack::armed() const { return impl_->armed; }
-const VehicleParams& Stack::params() const { return impl_->params; }
+const VehicleParams& Stack::params() const { return impl_->model->params; }
+const std::shared_ptr<const StackModel>& Stack::model() const { return impl_->model; }
 const StackTelemetry& Stack::telemetry() const { return *impl_->telemetry; }
 
 void Stack::set_telemetry_storage(StackTelemetry* out) {

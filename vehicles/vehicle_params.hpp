@@ -31,6 +31,8 @@ struct SensorParams {
   double quantum_N = 0.5;             // Δ_i, quantisation step of a ForceSensor
   double hysteresis_N = 0.0;          // release when f < activation_N - hysteresis_N
   double debounce_s = 0.0;            // a state change must persist this long
+
+  bool operator==(const SensorParams&) const = default;
 };
 
 // The sensor ring of paper §4: n buttons on a floating ring around the propellers.
@@ -40,6 +42,8 @@ struct RingParams {
   double tube_radius_m = 0.01;        // ring cross-section radius (collision shape)
   double mass_kg = 0.0;               // ring mass is part of the vehicle mass
   double readout_rate_Hz = 1000.0;    // how often the button states are sampled
+
+  bool operator==(const RingParams&) const = default;
 };
 
 // Paper §4 ring: 8 push buttons, p_si = R_z(π(i-1)/4)·L·e1, N_i = -R_z(π(i-1)/4)·e1.
@@ -50,12 +54,16 @@ enum class RotorLayout : uint8_t { X, Plus };
 struct RotorParams {
   Vec3 position_B_m = Vec3::Zero();
   int spin = 1;  // +1: rotor turns counter-clockwise seen from above (reaction torque -z)
+
+  bool operator==(const RotorParams&) const = default;
 };
 
 struct ObserverParams {
   Vec6 K_I = Vec6::Constant(5.0);  // residual gains, 1/s (paper Remark 1: h = 5)
   bool use_measured_wrench = false;  // subtract the wrench the rotors really produced
                                      // (Measurement::applied) instead of the commanded one
+
+  bool operator==(const ObserverParams&) const = default;
 };
 
 enum class SplitSolver : uint8_t { Fast, Cgal };
@@ -66,12 +74,16 @@ struct SplitterParams {
   SplitSolver solver = SplitSolver::Fast;
   SplitFormulation formulation = SplitFormulation::Reduced;  // Paper only with Cgal
   double max_abs_residual = 1e4;  // |r| above this (N or N·m) is treated as degenerate
+
+  bool operator==(const SplitterParams&) const = default;
 };
 
 // Axis-aligned box in W (a geofence).
 struct Box3 {
   Vec3 min_W_m = Vec3(-5.0, -5.0, 0.0);
   Vec3 max_W_m = Vec3(5.0, 5.0, 4.0);
+
+  bool operator==(const Box3&) const = default;
 };
 
 struct AdmittanceParams {
@@ -83,6 +95,8 @@ struct AdmittanceParams {
   double max_accel_mps2 = 2.0;             // |p̈_a| limit
   double max_offset_m = 3.0;               // |p_a - p_d| limit
   Box3 geofence;                           // p_a always stays inside
+
+  bool operator==(const AdmittanceParams&) const = default;
 };
 
 struct TrackerParams {
@@ -98,6 +112,8 @@ struct TrackerParams {
   double max_tilt_rad = 0.6;           // desired tilt limit
   bool feedforward_force = true;       // subtract F̂_dis (eq. 41)
   bool feedforward_torque = true;      // subtract τ̂_dis (eq. 46)
+
+  bool operator==(const TrackerParams&) const = default;
 };
 
 struct VehicleParams {
@@ -121,6 +137,9 @@ struct VehicleParams {
   AdmittanceParams admittance;
   TrackerParams tracker;
   double control_rate_Hz = 500.0;      // stack update rate (paper: ~8 ms estimator step)
+
+  // field by field, here and in the parts above (a NaN makes two params unequal)
+  bool operator==(const VehicleParams&) const = default;
 };
 
 // Paper defaults with rotors laid out (the reference vehicle of this project).

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <memory>
+#include <stdexcept>
 
 #include "tests/vehicles/alloc_counter.hpp"
 #include "tests/vehicles/rigid_body_sim.hpp"
@@ -340,6 +342,35 @@ TEST(Stack, TelemetryStorageElsewhereHoldsTheSameTelemetry) {
   storage.residual.setConstant(7.0);  // no longer the stack's
   ext.tick(own.sim.measurement());
   EXPECT_EQ(storage.residual, Vec6::Constant(7.0));
+}
+
+// Two stacks on one shared StackModel fly as a stack with params of its own; retuning one
+// (set_params) gives it a new model and leaves the other's params as they were.
+TEST(Stack, SharedModelFliesAsOwnParamsAndRetuningDoesNotLeak) {
+  const VehicleParams p = default_vehicle_params();
+  auto model = std::make_shared<const StackModel>(p);
+  Flight own, shared_a, shared_b;
+  shared_a.stack = Stack(model);
+  shared_b.stack = Stack(model);
+  for (Flight* f : {&shared_a, &shared_b}) {
+    f->stack.reset(f->sim.measurement());
+    f->stack.set_armed(true);
+  }
+  EXPECT_EQ(shared_a.stack.model(), shared_b.stack.model());
+  for (int k = 0; k < 300; ++k) {
+    own.tick();
+    shared_a.tick();
+    shared_b.tick();
+  }
+  EXPECT_EQ(shared_a.stack.command().rotor_speed_radps, own.stack.command().rotor_speed_radps);
+  EXPECT_EQ(shared_a.stack.telemetry().residual, own.stack.telemetry().residual);
+  VehicleParams tuned = p;
+  tuned.tracker.K_p = Vec3::Constant(10.0);
+  shared_a.stack.set_params(tuned);
+  EXPECT_NE(shared_a.stack.model(), shared_b.stack.model());
+  EXPECT_EQ(shared_b.stack.params().tracker.K_p, p.tracker.K_p);
+  EXPECT_EQ(shared_a.stack.params().tracker.K_p, tuned.tracker.K_p);
+  EXPECT_THROW(Stack(std::shared_ptr<const StackModel>{}), std::invalid_argument);
 }
 
 // Jolt-style: the step allocates nothing, in steady flight with a push being split.
