@@ -138,6 +138,16 @@ void PooledConstraintSolver::free_bodies(void* self, int begin, int end, int /*w
   s.chunk_end_[static_cast<size_t>(begin)] = end;
 }
 
+void PooledConstraintSolver::reserve(int n_objects) {
+  const auto n = static_cast<size_t>(std::max(n_objects, 0));
+  if (referenced_.size() < n) referenced_.resize(n, 0);
+  if (constrained_.size() < n) {
+    constrained_.resize(n);
+    chunk_count_.resize(n);
+    chunk_end_.resize(n);
+  }
+}
+
 void PooledConstraintSolver::mark_referenced(const btCollisionObject& obj) {
   const int index = obj.getWorldArrayIndex();
   if (index < 0) return;  // not in the world (btTypedConstraint's fixed body): not a batch body

@@ -47,6 +47,10 @@ class PooledConstraintSolver : public btSequentialImpulseConstraintSolver {
  public:
   explicit PooledConstraintSolver(ThreadPool* pool) : pool_(pool) {}
 
+  // Room for a world of n collision objects, so that solveGroup allocates nothing while the
+  // world does not grow (the World calls it when it adds an object).
+  void reserve(int n_objects);
+
   // (batch) => the free bodies' velocities written on the pool; the rest by Bullet's solveGroup
   btScalar solveGroup(btCollisionObject** bodies, int numBodies, btPersistentManifold** manifolds, int numManifolds,
                       btTypedConstraint** constraints, int numConstraints, const btContactSolverInfo& info,

@@ -427,6 +427,7 @@ World::World(const WorldDef& def) : def_(def) {
 void World::reserve_pairs() {
   // after an object's own Bullet blocks were taken: headroom for the pairs it can form
   reserve_bullet_pairs(def_.reserve_pairs >= 0 ? def_.reserve_pairs : n_vehicles_ + n_avatars_ + 1);
+  impl_->solver.reserve(impl_->world.getNumCollisionObjects());  // and the solver's per-object arrays
 }
 
 World::~World() {

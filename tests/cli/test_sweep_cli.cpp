@@ -19,27 +19,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/cli/run_phui.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct Cmd {
-  int exit_status = -1;
-  std::string out;
-};
-
-Cmd run_phui(const std::string& args) {
-  const std::string command = std::string("\"") + PHUI_BINARY_DIR + "/phui\" " + args + " 2>&1";
-  Cmd c;
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (!pipe) return c;
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, pipe)) c.out += buf;
-  const int status = ::pclose(pipe);
-  c.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return c;
-}
+using phui_cli_test::Cmd;
+using phui_cli_test::run_phui;
 
 class SweepCli : public ::testing::Test {
  protected:

@@ -1,0 +1,55 @@
+// `phui stress` end to end: the built binary, whose operator new counts every heap
+// allocation (tools/phui/alloc_counter.cpp) on top of Bullet's allocator, steps a crowded
+// world (vehicles bumping, avatars pushing rings) on one and on two threads. Asserted: no
+// heap allocation from the first step of the loop to the last — the World reserves what
+// its passes need when objects are added, not lazily in a step — and the run really had
+// contacts and button presses (else the contact paths would not have been exercised); the
+// telemetry hash is the same on both thread counts.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "tests/cli/run_phui.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using phui_cli_test::Cmd;
+using phui_cli_test::run_phui;
+
+json stress_summary(int threads) {
+  const fs::path out = fs::temp_directory_path() /
+                       ("phui_stress_test_" + std::to_string(::getpid()) + "_" + std::to_string(threads) + ".json");
+  const Cmd c = run_phui("stress -n 100 -m 20 --duration 5 --seed 3 --threads " + std::to_string(threads) +
+                         " --quiet --out \"" + out.string() + "\"");
+  EXPECT_EQ(c.exit_status, 0) << c.out;
+  std::ifstream f(out);
+  json j = json::parse(f, nullptr, false);
+  fs::remove(out);
+  return j;
+}
+
+TEST(StressCli, CrowdedWorldStepsWithoutAHeapAllocationOnOneAndTwoThreads) {
+  std::string hash;
+  for (int threads : {1, 2}) {
+    const json s = stress_summary(threads);
+    ASSERT_TRUE(s.is_object()) << threads << " threads: no summary";
+    EXPECT_EQ(s["allocations"]["in_loop"].get<int64_t>(), 0) << threads << " threads";
+    EXPECT_GT(s["counts"]["contacts_vehicle_vehicle"].get<int64_t>(), 0);
+    EXPECT_GT(s["counts"]["contacts_avatar"].get<int64_t>(), 0);
+    EXPECT_GT(s["counts"]["button_presses"].get<int64_t>(), 0);
+    if (hash.empty()) {
+      hash = s["telemetry_hash"].get<std::string>();
+    } else {
+      EXPECT_EQ(s["telemetry_hash"].get<std::string>(), hash);
+    }
+  }
+}
+
+}  // namespace
