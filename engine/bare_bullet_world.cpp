@@ -58,9 +58,11 @@ BareBulletWorld::BareBulletWorld(const WorldDef& def, const std::vector<VehicleD
   }
   const double g = def.gravity_W_mps2.norm();
   m.plants.reserve(vehicles.size());
+  std::shared_ptr<const VehicleModel> model;  // shared by consecutive plants of equal params, as in the World
   for (const VehicleDef& v : vehicles) {
     const VehicleParams& P = v.plant ? *v.plant : v.nominal;
-    auto plant = std::make_unique<VehiclePlant>(P, v.plant_def, v.p_W_m, v.R_WB, v.v_W_mps, v.omega_B_radps,
+    if (!model || !(model->params == P)) model = std::make_shared<const VehicleModel>(P);
+    auto plant = std::make_unique<VehiclePlant>(model, v.plant_def, v.p_W_m, v.R_WB, v.v_W_mps, v.omega_B_radps,
                                                 std::max(g, 1e-9), def.physics_dt_s, m.shapes.get(P, v.plant_def));
     w.addRigidBody(plant->body(), 1 << 6, (1 << 6) | (1 << 8));
     m.plants.push_back(std::move(plant));

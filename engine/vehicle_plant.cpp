@@ -13,7 +13,16 @@ VehiclePlant::VehiclePlant(const VehicleParams& params, const PlantDef& def, con
                            const Mat3& R_WB, const Vec3& v_W_mps, const Vec3& omega_B_radps,
                            double gravity_mps2, double physics_dt_s,
                            std::shared_ptr<VehicleShape> shape)
-    : params_(params), def_(def) {
+    : VehiclePlant(std::make_shared<const VehicleModel>(params), def, p_W_m, R_WB, v_W_mps, omega_B_radps,
+                   gravity_mps2, physics_dt_s, std::move(shape)) {}
+
+VehiclePlant::VehiclePlant(std::shared_ptr<const VehicleModel> model, const PlantDef& def, const Vec3& p_W_m,
+                           const Mat3& R_WB, const Vec3& v_W_mps, const Vec3& omega_B_radps,
+                           double gravity_mps2, double physics_dt_s,
+                           std::shared_ptr<VehicleShape> shape)
+    : model_(std::move(model)), def_(def) {
+  if (!model_) throw std::invalid_argument("VehiclePlant: null VehicleModel");
+  const VehicleParams& params = model_->params;
   // (params, def) => compound shape in B (shared when given)
   const VehicleShapeKey key = VehicleShapeKey::of(params, def);
   if (shape && !(shape->key() == key)) {
@@ -51,11 +60,11 @@ void VehiclePlant::step_motors(const std::array<double, kNumRotors>& omega_cmd_r
   for (int i = 0; i < kNumRotors; ++i) {
     double c = 0.0;
     if (enabled) {
-      c = std::isfinite(omega_cmd_radps[i]) ? omega_cmd_radps[i] : params_.omega_min_radps;
-      c = std::clamp(c, params_.omega_min_radps, params_.omega_max_radps);
+      c = std::isfinite(omega_cmd_radps[i]) ? omega_cmd_radps[i] : model_->params.omega_min_radps;
+      c = std::clamp(c, model_->params.omega_min_radps, model_->params.omega_max_radps);
     }
     const double w = c + (omega_[i] - c) * motor_alpha_;
-    omega_[i] = std::clamp(w, 0.0, params_.omega_max_radps);
+    omega_[i] = std::clamp(w, 0.0, model_->params.omega_max_radps);
   }
 }
 
@@ -75,12 +84,12 @@ RotorWrench VehiclePlant::rotor_wrench(const Vec3& p_W_m, const Mat3& R_WB, cons
     omega_B.noalias() = R_WB.transpose() * omega_W_radps;
   }
   for (int i = 0; i < kNumRotors; ++i) {
-    const RotorParams& r = params_.rotors[i];
+    const RotorParams& r = model_->params.rotors[i];
     const double u = omega_[i] * omega_[i];
-    const double T = params_.k_f_N_per_radps2 * u;
+    const double T = model_->params.k_f_N_per_radps2 * u;
     w.thrust_N += T;
     w.torque_B_Nm += r.position_B_m.cross(Vec3(0.0, 0.0, T));
-    w.torque_B_Nm.z() += -r.spin * params_.k_m_Nm_per_radps2 * u;
+    w.torque_B_Nm.z() += -r.spin * model_->params.k_m_Nm_per_radps2 * u;
 
     Vec3 F_extra_B = Vec3::Zero();
     if (ground_effect) {
@@ -107,8 +116,7 @@ RotorWrench VehiclePlant::rotor_wrench(const Vec3& p_W_m, const Mat3& R_WB, cons
 }
 
 void VehiclePlant::prefetch_plant() const {
-  prefetch_range(this, &params_.ring);  // mass … rotors
-  prefetch_range(&def_, this + 1);      // plant options, motors
+  prefetch_object(this);  // plant options, motors (the params are shared: in cache)
 }
 
 void VehiclePlant::prefetch_body_state() const {

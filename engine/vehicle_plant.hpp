@@ -24,6 +24,7 @@
 #include "engine/vehicle_shape.hpp"
 #include "engine/world_def.hpp"
 #include "vehicles/linalg.hpp"
+#include "vehicles/vehicle_model.hpp"
 #include "vehicles/vehicle_params.hpp"
 
 class btRigidBody;
@@ -47,13 +48,19 @@ class VehiclePlant {
                const Mat3& R_WB, const Vec3& v_W_mps, const Vec3& omega_B_radps,
                double gravity_mps2, double physics_dt_s,
                std::shared_ptr<VehicleShape> shape = nullptr);
+  // The same with a model (its params the plant's) that other plants may share
+  // (vehicles/vehicle_model.hpp). Throws std::invalid_argument for a null model.
+  VehiclePlant(std::shared_ptr<const VehicleModel> model, const PlantDef& def, const Vec3& p_W_m,
+               const Mat3& R_WB, const Vec3& v_W_mps, const Vec3& omega_B_radps,
+               double gravity_mps2, double physics_dt_s,
+               std::shared_ptr<VehicleShape> shape = nullptr);
   ~VehiclePlant();
   VehiclePlant(const VehiclePlant&) = delete;
   VehiclePlant& operator=(const VehiclePlant&) = delete;
 
   btRigidBody* body() { return body_.get(); }
   const btRigidBody* body() const { return body_.get(); }
-  const VehicleParams& params() const { return params_; }
+  const VehicleParams& params() const { return model_->params; }
   const PlantDef& def() const { return def_; }
 
   // compound child indices: [0] body, [1..4] arms, [ring_first, ring_first + n) ring
@@ -83,14 +90,14 @@ class VehiclePlant {
   Vec3 omega_W_radps() const;
 
   // Cache hints (vehicles/prefetch.hpp; never change a result; addresses only):
-  // prefetch_plant() what the motors, the rotor wrench and the truth read of this object
-  // (not the stack's parameters that VehicleParams also carries); prefetch_body_state()
+  // prefetch_plant() this object, what the motors, the rotor wrench and the truth read
+  // besides its (shared) params; prefetch_body_state()
   // the body's pose and velocities (what the accessors above read).
   void prefetch_plant() const;
   void prefetch_body_state() const;
 
  private:
-  VehicleParams params_;
+  std::shared_ptr<const VehicleModel> model_;  // params (shared by plants with equal ones)
   PlantDef def_;
   std::shared_ptr<VehicleShape> shape_;  // before body_: outlives it
   std::unique_ptr<btRigidBody> body_;

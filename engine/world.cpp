@@ -575,7 +575,7 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
   s.armed = def.armed;
 
   const uint64_t key = stable_hash(def.name);
-  s.plant = std::make_unique<VehiclePlant>(plant_params, def.plant_def, def.p_W_m, def.R_WB, def.v_W_mps,
+  s.plant = std::make_unique<VehiclePlant>(vehicle_model_for(plant_params), def.plant_def, def.p_W_m, def.R_WB, def.v_W_mps,
                                            def.omega_B_radps, std::max(g, 1e-9), def_.physics_dt_s,
                                            impl_->shapes.get(plant_params, def.plant_def));
   btRigidBody* body = s.plant->body();
@@ -641,7 +641,7 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
   m.applied.torque_B_Nm = sn.torque_applied_B_Nm;
 
   if (def.control == VehicleControl::Stack) {
-    s.stack = std::make_unique<Stack>(stack_model_for(def.nominal));
+    s.stack = std::make_unique<Stack>(vehicle_model_for(def.nominal));
     s.stack->set_armed(def.armed);
     s.stack->reset(m);
     s.stack->set_trajectory(def.trajectory, t_now);
@@ -956,7 +956,7 @@ void World::apply_queued_commands() {
         VehicleSlot* s = slot(q.vehicle);
         if (s && q.params) {
           s->def.nominal = *q.params;
-          if (s->stack) s->stack->set_model(stack_model_for(*q.params));
+          if (s->stack) s->stack->set_model(vehicle_model_for(*q.params));
           s->steps_per_tick = steps_per_tick(q.params->control_rate_Hz, def_.physics_dt_s);
           s->control_dt_s = s->steps_per_tick * def_.physics_dt_s;
           s->first_step = steps_;  // control ticks restart from now
@@ -1039,17 +1039,17 @@ void World::step_for(double seconds) {
   for (int64_t i = 0; i < n; ++i) step();
 }
 
-std::shared_ptr<const StackModel> World::stack_model_for(const VehicleParams& params) {
-  std::erase_if(stack_models_, [](const std::shared_ptr<const StackModel>& m) { return m.use_count() == 1; });
-  for (const auto& m : stack_models_) {
+std::shared_ptr<const VehicleModel> World::vehicle_model_for(const VehicleParams& params) {
+  std::erase_if(vehicle_models_, [](const std::shared_ptr<const VehicleModel>& m) { return m.use_count() == 1; });
+  for (const auto& m : vehicle_models_) {
     if (m->params == params) return m;
   }
-  return stack_models_.emplace_back(std::make_shared<const StackModel>(params));
+  return vehicle_models_.emplace_back(std::make_shared<const VehicleModel>(params));
 }
 
-int World::stack_model_count() const {
-  return static_cast<int>(std::count_if(stack_models_.begin(), stack_models_.end(),
-                                        [](const std::shared_ptr<const StackModel>& m) { return m.use_count() > 1; }));
+int World::vehicle_model_count() const {
+  return static_cast<int>(std::count_if(vehicle_models_.begin(), vehicle_models_.end(),
+                                        [](const std::shared_ptr<const VehicleModel>& m) { return m.use_count() > 1; }));
 }
 
 void World::push_event(const WorldEvent& e) {

@@ -60,7 +60,7 @@
 #include "vehicles/linalg.hpp"
 #include "vehicles/measurement.hpp"
 #include "vehicles/result.hpp"
-#include "vehicles/stack_model.hpp"
+#include "vehicles/vehicle_model.hpp"
 #include "vehicles/stack_telemetry.hpp"
 
 namespace phui {
@@ -261,9 +261,9 @@ class World {
   std::optional<VehicleId> vehicle_by_name(std::string_view name) const;
   std::vector<VehicleId> vehicle_ids() const;            // in slot order
   int vehicle_count() const { return n_vehicles_; }
-  // distinct stack models the vehicles' stacks hold: stacks with equal nominal params share
-  // one (diagnostics; see vehicles/stack_model.hpp)
-  int stack_model_count() const;
+  // distinct models the vehicles' stacks (nominal params) and plants (true params) hold:
+  // equal params share one (diagnostics; see vehicles/vehicle_model.hpp)
+  int vehicle_model_count() const;
   // the vehicle's definition as added (params as set by set_params since)
   const VehicleDef& vehicle_def(VehicleId id) const;     // throws std::invalid_argument
 
@@ -301,10 +301,10 @@ class World {
   AvatarSlot* slot(AvatarId id);
   const AvatarSlot* slot(AvatarId id) const;
   void push_event(const WorldEvent& e);
-  // the model for stacks with these nominal params: one already held by a stack when the
-  // params are equal (the swarm's stacks share one copy), else a new one; models no stack
-  // holds any more are dropped here
-  std::shared_ptr<const StackModel> stack_model_for(const VehicleParams& params);
+  // the model for these params (a stack's nominal, a plant's true ones): one already held
+  // when the params are equal (the swarm's stacks and plants share one copy), else a new
+  // one; models nothing holds any more are dropped here
+  std::shared_ptr<const VehicleModel> vehicle_model_for(const VehicleParams& params);
   void apply_queued_commands();
   void reserve_pairs();  // Bullet's free blocks topped up for WorldDef::reserve_pairs pairs
   void pre_update();
@@ -334,8 +334,8 @@ class World {
   std::vector<std::unique_ptr<AvatarSlot>> avatars_;
   std::vector<QueuedCommand> queue_;
   std::vector<WorldEvent> events_;
-  // stacks' models, one per distinct nominal params in use (stack_model_for)
-  std::vector<std::shared_ptr<const StackModel>> stack_models_;
+  // the stacks' and plants' models, one per distinct params in use (vehicle_model_for)
+  std::vector<std::shared_ptr<const VehicleModel>> vehicle_models_;
   uint64_t events_dropped_ = 0;
   int64_t steps_ = 0;
   int n_vehicles_ = 0;

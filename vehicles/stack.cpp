@@ -90,7 +90,7 @@ AdmittanceInput desired_input(const DesiredState& d, const Vec3& F_int_W) {
 }  // namespace
 
 struct Stack::Impl {
-  std::shared_ptr<const StackModel> model;  // params and mixer, shared by identical vehicles
+  std::shared_ptr<const VehicleModel> model;  // params and mixer, shared by identical vehicles
   ResidualObserver observer;
   TrajectoryGenerator trajectory;
   Admittance admittance;
@@ -109,7 +109,7 @@ struct Stack::Impl {
   StackStageTimes* stage_times = nullptr;  // profiling hook (set_stage_times)
   StackTelemetry own_telemetry;  // last: not touched by step() while the storage is elsewhere
 
-  explicit Impl(std::shared_ptr<const StackModel> m) : model(std::move(m)), telemetry(&own_telemetry) {}
+  explicit Impl(std::shared_ptr<const VehicleModel> m) : model(std::move(m)), telemetry(&own_telemetry) {}
 
   const VehicleParams& params() const { return model->params; }
 
@@ -296,9 +296,9 @@ struct Stack::Impl {
   }
 };
 
-Stack::Stack(const VehicleParams& params) : Stack(std::make_shared<const StackModel>(params)) {}
-Stack::Stack(std::shared_ptr<const StackModel> model) {
-  if (!model) throw std::invalid_argument("Stack: null StackModel");
+Stack::Stack(const VehicleParams& params) : Stack(std::make_shared<const VehicleModel>(params)) {}
+Stack::Stack(std::shared_ptr<const VehicleModel> model) {
+  if (!model) throw std::invalid_argument("Stack: null VehicleModel");
   impl_ = std::make_unique<Impl>(std::move(model));
 }
 Stack::~Stack() = default;
@@ -327,9 +327,9 @@ void Stack::set_trajectory(const TrajectorySpec& spec, double t_now_s) {
   s.admittance.rebase(desired_input(s.trajectory.evaluate(t_now_s), Vec3::Zero()));
 }
 
-void Stack::set_params(const VehicleParams& params) { impl_->model = std::make_shared<const StackModel>(params); }
+void Stack::set_params(const VehicleParams& params) { impl_->model = std::make_shared<const VehicleModel>(params); }
 
-void Stack::set_model(std::shared_ptr<const StackModel> model) {
+void Stack::set_model(std::shared_ptr<const VehicleModel> model) {
   if (model) impl_->model = std::move(model);
 }
 
@@ -342,7 +342,7 @@ void Stack::set_armed(bool armed) {
 
 bool Stack::armed() const { return impl_->armed; }
 const VehicleParams& Stack::params() const { return impl_->model->params; }
-const std::shared_ptr<const StackModel>& Stack::model() const { return impl_->model; }
+const std::shared_ptr<const VehicleModel>& Stack::model() const { return impl_->model; }
 const StackTelemetry& Stack::telemetry() const { return *impl_->telemetry; }
 
 void Stack::set_telemetry_storage(StackTelemetry* out) {

@@ -10,7 +10,7 @@
 
 #include "vehicles/command.hpp"
 #include "vehicles/measurement.hpp"
-#include "vehicles/stack_model.hpp"
+#include "vehicles/vehicle_model.hpp"
 #include "vehicles/stack_telemetry.hpp"
 #include "vehicles/trajectory_spec.hpp"
 #include "vehicles/vehicle_params.hpp"
@@ -32,9 +32,9 @@ struct StackStageTimes {
 class Stack {
  public:
   explicit Stack(const VehicleParams& params);
-  // With a model that other stacks may share (stack_model.hpp). Throws std::invalid_argument
+  // With a model that other stacks may share (vehicle_model.hpp). Throws std::invalid_argument
   // for a null model.
-  explicit Stack(std::shared_ptr<const StackModel> model);
+  explicit Stack(std::shared_ptr<const VehicleModel> model);
   ~Stack();
   Stack(Stack&&) noexcept;
   Stack& operator=(Stack&&) noexcept;
@@ -53,7 +53,7 @@ class Stack {
   // Live tuning: replaces the parameters, keeps the state (callers validate first).
   void set_params(const VehicleParams& params);
   // The same with a model that other stacks may share (null: ignored).
-  void set_model(std::shared_ptr<const StackModel> model);
+  void set_model(std::shared_ptr<const VehicleModel> model);
 
   // Profiling hook: while `times` is non-null, step() adds the steady_clock time of each
   // stage to it (one clock read per stage boundary, ~20 ns each); nullptr (the default)
@@ -65,7 +65,7 @@ class Stack {
   bool armed() const;
 
   const VehicleParams& params() const;
-  const std::shared_ptr<const StackModel>& model() const;
+  const std::shared_ptr<const VehicleModel>& model() const;
   const StackTelemetry& telemetry() const;
 
   // Where step() writes its telemetry: *out from now on (nullptr: the stack's own storage,

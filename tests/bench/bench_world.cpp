@@ -203,9 +203,10 @@ class BareBullet {
     ground_ = std::make_unique<btRigidBody>(gi);
     world_.addRigidBody(ground_.get());
     const VehicleParams p = default_vehicle_params();
+    const auto model = std::make_shared<const VehicleModel>(p);  // shared, as in the World
     plants_.reserve(n);
     for (int i = 0; i < n; ++i) {
-      plants_.push_back(std::make_unique<VehiclePlant>(p, PlantDef{}, grid_position(i, n), Mat3::Identity(),
+      plants_.push_back(std::make_unique<VehiclePlant>(model, PlantDef{}, grid_position(i, n), Mat3::Identity(),
                                                        Vec3::Zero(), Vec3::Zero(), kGravity_mps2, 0.001,
                                                        shapes_.get(p, PlantDef{})));
       world_.addRigidBody(plants_.back()->body());

@@ -563,7 +563,7 @@ TEST(WorldPhysics, SameSeedIsBitIdenticalAndSeedsMatterWithNoise) {
   EXPECT_EQ(run_scene(1, false), run_scene(2, false));
 }
 
-// Stacks of vehicles with equal nominal params share one StackModel (one copy in cache
+// Stacks of vehicles with equal nominal params share one VehicleModel (one copy in cache
 // for a swarm); a vehicle with other params, or tuned to other params, gets its own, and
 // the shared one is not changed for the others. Sharing changes no result: the same
 // vehicle flies the same whether its model is shared or not.
@@ -579,20 +579,20 @@ TEST(WorldPhysics, StacksOfEqualParamsShareOneModel) {
   World w;
   std::vector<VehicleId> ids;
   for (int i = 0; i < 5; ++i) ids.push_back(w.add_vehicle(hover(std::string("v").append(std::to_string(i)), Vec3(2.0 * i, 0, 1))).value());
-  EXPECT_EQ(w.stack_model_count(), 1);
+  EXPECT_EQ(w.vehicle_model_count(), 1);
   VehicleDef heavy = hover("heavy", Vec3(0, 4, 1));
   heavy.nominal.mass_kg = 1.8;
   const VehicleId h = w.add_vehicle(heavy).value();
-  EXPECT_EQ(w.stack_model_count(), 2);
+  EXPECT_EQ(w.vehicle_model_count(), 2);
   VehicleParams tuned = default_vehicle_params();
   tuned.tracker.K_p = Vec3::Constant(20.0);
   ASSERT_EQ(w.set_params(ids[0], tuned), "");
   w.step();
-  EXPECT_EQ(w.stack_model_count(), 3);
+  EXPECT_EQ(w.vehicle_model_count(), 3);
   ASSERT_TRUE(w.remove_vehicle(h));
   ASSERT_EQ(w.set_params(ids[0], default_vehicle_params()), "");
   w.step();
-  EXPECT_EQ(w.stack_model_count(), 1);
+  EXPECT_EQ(w.vehicle_model_count(), 1);
   for (int k = 0; k < 500; ++k) w.step();
 
   World alone;  // the same vehicle with a model of its own

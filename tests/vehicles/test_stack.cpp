@@ -344,11 +344,11 @@ TEST(Stack, TelemetryStorageElsewhereHoldsTheSameTelemetry) {
   EXPECT_EQ(storage.residual, Vec6::Constant(7.0));
 }
 
-// Two stacks on one shared StackModel fly as a stack with params of its own; retuning one
+// Two stacks on one shared VehicleModel fly as a stack with params of its own; retuning one
 // (set_params) gives it a new model and leaves the other's params as they were.
 TEST(Stack, SharedModelFliesAsOwnParamsAndRetuningDoesNotLeak) {
   const VehicleParams p = default_vehicle_params();
-  auto model = std::make_shared<const StackModel>(p);
+  auto model = std::make_shared<const VehicleModel>(p);
   Flight own, shared_a, shared_b;
   shared_a.stack = Stack(model);
   shared_b.stack = Stack(model);
@@ -370,7 +370,7 @@ TEST(Stack, SharedModelFliesAsOwnParamsAndRetuningDoesNotLeak) {
   EXPECT_NE(shared_a.stack.model(), shared_b.stack.model());
   EXPECT_EQ(shared_b.stack.params().tracker.K_p, p.tracker.K_p);
   EXPECT_EQ(shared_a.stack.params().tracker.K_p, tuned.tracker.K_p);
-  EXPECT_THROW(Stack(std::shared_ptr<const StackModel>{}), std::invalid_argument);
+  EXPECT_THROW(Stack(std::shared_ptr<const VehicleModel>{}), std::invalid_argument);
 }
 
 // Jolt-style: the step allocates nothing, in steady flight with a push being split.
