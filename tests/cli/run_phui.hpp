@@ -1,6 +1,6 @@
 #pragma once
-// run_phui: the built `phui` binary run with arguments, its output (stdout and stderr) and
-// exit status collected (for the CLI tests).
+// run_phui: the built `phui` binary run with arguments and shell redirections (default:
+// stderr into the output), its output and exit status collected (for the CLI tests).
 #include <sys/wait.h>
 
 #include <cstdio>
@@ -13,8 +13,8 @@ struct Cmd {
   std::string out;
 };
 
-inline Cmd run_phui(const std::string& args) {
-  const std::string command = std::string("\"") + PHUI_BINARY_DIR + "/phui\" " + args + " 2>&1";
+inline Cmd run_phui(const std::string& args, const std::string& redirections = "2>&1") {
+  const std::string command = std::string("\"") + PHUI_BINARY_DIR + "/phui\" " + args + " " + redirections;
   Cmd c;
   FILE* pipe = ::popen(command.c_str(), "r");
   if (!pipe) return c;

@@ -3,17 +3,17 @@
 // a push along a sensor's normal gives f = w·(N·F)/(w + 1)) and against the error contract
 // (bad line → error line naming the line number, the tool goes on, exit status 1).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include "tests/cli/run_phui.hpp"
 
 namespace {
 
@@ -35,15 +35,10 @@ SplitRun run_split(const std::string& input, const std::string& args = "") {
     std::ofstream out(file);
     out << input;
   }
-  const std::string command = std::string("\"") + PHUI_BINARY_DIR + "/phui\" split " + args + " < \"" +
-                              file.string() + "\" 2>/dev/null";
+  const phui_cli_test::Cmd c = phui_cli_test::run_phui("split " + args, "< \"" + file.string() + "\" 2>/dev/null");
   SplitRun run;
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (!pipe) return run;
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, pipe)) run.raw += buf;
-  const int status = ::pclose(pipe);
-  run.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  run.raw = c.out;
+  run.exit_status = c.exit_status;
   std::filesystem::remove(file);
   size_t start = 0;
   while (start < run.raw.size()) {

@@ -7,10 +7,8 @@
 // the same telemetry hash whatever the order the processes ran in; --list prints one
 // runnable command per run; bad specs fail before any run, naming the key.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
