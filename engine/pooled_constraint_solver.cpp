@@ -25,11 +25,17 @@ namespace {
   }
 }
 
-// a body that may skip the solver when nothing references it: one that gets a solver body
-// of its own in Bullet (not the shared fixed one) and is not kinematic
+// getOrInitSolverBody (3.24) gives a rigid body a solver body of its own when it is dynamic
+// or kinematic; anything else maps to the shared fixed solver body
+inline bool has_own_solver_body(const btRigidBody* body) {
+  return body && (body->getInvMass() || body->isKinematicObject());
+}
+
+// a body that may skip the solver when nothing references it: one with a solver body of its
+// own that is not kinematic
 inline btRigidBody* free_candidate(btCollisionObject* obj) {
   btRigidBody* body = btRigidBody::upcast(obj);
-  return body && body->getInvMass() && !body->isKinematicObject() ? body : nullptr;
+  return has_own_solver_body(body) && !body->isKinematicObject() ? body : nullptr;
 }
 
 }  // namespace
@@ -43,7 +49,7 @@ void PooledConstraintSolver::convert_bodies(void* self, int begin, int end, int 
   for (int i = begin; i < end; ++i) {
     btCollisionObject* obj = s.bodies_[i];
     btRigidBody* body = btRigidBody::upcast(obj);
-    if (!body || !(body->getInvMass() || body->isKinematicObject())) {
+    if (!has_own_solver_body(body)) {
       serial = true;  // would share the fixed solver body: numbering differs from i
       continue;
     }
@@ -211,12 +217,7 @@ btScalar PooledConstraintSolver::solveGroup(btCollisionObject** bodies, int numB
     mark_referenced(constraints[i]->getRigidBodyA());
     mark_referenced(constraints[i]->getRigidBodyB());
   }
-  const auto n = static_cast<size_t>(numBodies);
-  if (constrained_.size() < n) {
-    constrained_.resize(n);
-    chunk_count_.resize(n);
-    chunk_end_.resize(n);
-  }
+  reserve(numBodies);  // nothing to do once the World reserved for its objects
   bodies_ = bodies;
   info_ = &info;
   pool_->run(numBodies, &free_bodies, this, false);
@@ -237,8 +238,7 @@ btScalar PooledConstraintSolver::solveGroup(btCollisionObject** bodies, int numB
   if (m_analyticsData.m_numSolverCalls != solver_calls) {
     // as for the whole batch: bodies[0] had solver body 0 unless it maps to the fixed one
     // (its companion id then stays −1)
-    const btRigidBody* first = btRigidBody::upcast(bodies[0]);
-    m_analyticsData.m_islandId = first && (first->getInvMass() || first->isKinematicObject()) ? 0 : -1;
+    m_analyticsData.m_islandId = has_own_solver_body(btRigidBody::upcast(bodies[0])) ? 0 : -1;
     m_analyticsData.m_numBodies = numBodies;
   }
   return 0;

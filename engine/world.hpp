@@ -60,8 +60,8 @@
 #include "vehicles/linalg.hpp"
 #include "vehicles/measurement.hpp"
 #include "vehicles/result.hpp"
-#include "vehicles/vehicle_model.hpp"
 #include "vehicles/stack_telemetry.hpp"
+#include "vehicles/vehicle_model.hpp"
 
 namespace phui {
 
