@@ -156,7 +156,7 @@ void StateEstimator::propagate_mean(double dt, const Input& a, const Input& b, b
 //     per sample F = [[I, dt, −½dt² R̄], [0, I, −dt R̄], [0, 0, I]]
 //   attitude, (δθ, b_g):  δθ̇ = −[ω]× δθ − δb_g − n_g,  ḃ_g = n_bg
 //     per sample Φ = [[Exp(ω̄ dt)ᵀ, −dt I], [0, I]]
-void StateEstimator::predict_core(double t_to, const Input& u_to, bool use_imu) {
+void StateEstimator::predict_core(double t_to, const Input& u_to, bool use_imu, const Mean* known) {
   const double dt = t_to - core_.t;
   if (!(dt > 0.0)) {
     core_.u = u_to;
@@ -164,7 +164,13 @@ void StateEstimator::predict_core(double t_to, const Input& u_to, bool use_imu) 
   }
   if (core_.pending.T > 0.0 && core_.pending.use_imu != use_imu) flush_covariance();
   const Mat3 R_a = core_.R;
-  propagate_mean(dt, core_.u, u_to, use_imu, core_.p, core_.v, core_.R);
+  if (known) {
+    core_.p = known->p;
+    core_.v = known->v;
+    core_.R = known->R;
+  } else {
+    propagate_mean(dt, core_.u, u_to, use_imu, core_.p, core_.v, core_.R);
+  }
   Pending& q = core_.pending;
   q.use_imu = use_imu;
   if (use_imu) {
@@ -244,11 +250,13 @@ void StateEstimator::flush_covariance() {
   core_.pending = Pending{};
 }
 
-// Core consumes the oldest buffered IMU sample.
+// Core consumes the oldest buffered IMU sample (with the output's mean after it, if kept).
 void StateEstimator::consume_front() {
   const ImuSample& s = buf(0);
   const Input u = input_of(s);
-  predict_core(s.t_s, u, interval_uses_imu(core_.u, u, s.t_s - core_.t));
+  const bool known = has_mean_after(0);
+  ++(known ? stats_.core_means_reused : stats_.core_means_computed);
+  predict_core(s.t_s, u, interval_uses_imu(core_.u, u, s.t_s - core_.t), known ? &mean_after(0) : nullptr);
   buf_head_ = (buf_head_ + 1) % kEstimatorImuBuffer;
   --buf_size_;
 }
@@ -311,7 +319,9 @@ void StateEstimator::update_core(const PoseSample& s) {
   }
 }
 
-// Output = core mean re-propagated through every buffered (newer) IMU sample.
+// Output = core mean re-propagated through every buffered (newer) IMU sample, keeping the
+// mean after each (for the core, see Mean). No re-orthonormalisation here: the core's R is
+// orthonormalised at every update, and the output must stay the core's exact continuation.
 void StateEstimator::recompute_output() {
   out_.t = core_.t;
   out_.p = core_.p;
@@ -325,8 +335,16 @@ void StateEstimator::recompute_output() {
                    out_.R);
     out_.t = s.t_s;
     out_.u = u;
+    keep_mean_after(i);
   }
-  out_.R = orthonormalized(out_.R);
+}
+
+void StateEstimator::keep_mean_after(int i) {
+  if (!has_mean_after(i)) return;
+  Mean& m = mean_after(i);
+  m.p = out_.p;
+  m.v = out_.v;
+  m.R = out_.R;
 }
 
 // Optional first-order low-pass of ω_B and a_W, one IMU interval dt at a time (called
@@ -359,6 +377,7 @@ void StateEstimator::prefetch_buffer() const {
 void StateEstimator::prefetch_update() const {
   prefetch_range(&core_.p, &core_ + 1);
   for (int i = 1; i < buf_size_; ++i) prefetch_object(&buf(i));
+  for (int i = std::max(0, buf_size_ - kEstimatorMeanCache); i < buf_size_; ++i) prefetch_object(&mean_after(i));
 }
 
 void StateEstimator::on_imu(const ImuSample& s) {
@@ -373,7 +392,9 @@ void StateEstimator::on_imu(const ImuSample& s) {
 
   if (initialized_ && s.t_s <= core_.t) {
     // older than the core (a pose was applied at a later time): it only refreshes the input
+    // (the buffer is empty then, and the output is the core's mean: its input too)
     core_.u = input_of(s);
+    out_.u = core_.u;
     last_imu_ = s;
     have_imu_ = true;
     return;
@@ -403,6 +424,7 @@ void StateEstimator::on_imu(const ImuSample& s) {
   propagate_mean(dt_out, out_.u, u, interval_uses_imu(out_.u, u, dt_out), out_.p, out_.v, out_.R);
   out_.t = s.t_s;
   out_.u = u;
+  keep_mean_after(buf_size_ - 1);
   if (params_.omega_lowpass_Hz > 0.0 || params_.accel_lowpass_Hz > 0.0) filter_outputs(s, s.t_s - t_prev_imu);
 }
 

@@ -48,6 +48,10 @@
 namespace phui {
 
 inline constexpr int kEstimatorImuBuffer = 128;  // IMU samples newer than the core
+// output means kept for the core, one per buffer slot modulo this (the newest samples);
+// a divisor of kEstimatorImuBuffer
+inline constexpr int kEstimatorMeanCache = 32;
+static_assert(kEstimatorImuBuffer % kEstimatorMeanCache == 0);
 
 enum class EstimatorMode : uint8_t {
   Filter,      // Kalman filters on ImuSample/PoseSample
@@ -116,6 +120,8 @@ struct StateEstimatorStats {
   int64_t pose_rejected_bad = 0;   // non-finite, or R_WB not a rotation
   int64_t pose_rejected_old = 0;   // capture time older than the core (> max_pose_delay_s)
   int64_t imu_forced_core = 0;     // IMU buffer overflowed and pushed the core forward
+  int64_t core_means_reused = 0;   // IMU samples the core consumed with the output's mean
+  int64_t core_means_computed = 0; // … and with its own propagation (cache overwritten)
 };
 
 class StateEstimator {
@@ -195,6 +201,14 @@ class StateEstimator {
     Mat3 R = Mat3::Identity();
     Input u;
   };
+  // The output's mean after a buffered IMU sample. The output is the core's mean
+  // re-propagated through the buffered samples by the same function from the same state,
+  // so when the core consumes a sample its mean is exactly this (bit for bit): it is
+  // copied, not propagated a second time (propagate_mean, ~300 instructions).
+  struct Mean {
+    Vec3 p = Vec3::Zero(), v = Vec3::Zero();
+    Mat3 R = Mat3::Identity();
+  };
 
   static Input input_of(const ImuSample& s) { return Input{s.gyro_B_radps, s.accel_B_mps2, true}; }
   bool interval_uses_imu(const Input& a, const Input& b, double span_s) const;
@@ -203,14 +217,22 @@ class StateEstimator {
                       Mat3& R) const;
   void propagated_covariance(Mat9& P_t, Mat6& P_r) const;  // P with `pending` applied
   void flush_covariance();
-  void predict_core(double t_to, const Input& u_to, bool use_imu);
+  // known: the mean at t_to when the output has it (see Mean), else nullptr
+  void predict_core(double t_to, const Input& u_to, bool use_imu, const Mean* known = nullptr);
   void advance_core_to(double t_s);
   void consume_front();
   void update_core(const PoseSample& s);
   void recompute_output();
+  void keep_mean_after(int i);  // out_'s mean as the mean after buffered sample i
   void filter_outputs(const ImuSample& s, double dt);
 
   const ImuSample& buf(int i) const { return buf_[(buf_head_ + i) % kEstimatorImuBuffer]; }
+  // the output's mean after buffered sample i; valid for the newest kEstimatorMeanCache
+  Mean& mean_after(int i) { return means_[(buf_head_ + i) % kEstimatorImuBuffer % kEstimatorMeanCache]; }
+  const Mean& mean_after(int i) const { return const_cast<StateEstimator*>(this)->mean_after(i); }
+  bool has_mean_after(int i) const { return reuse_output_means_ && i >= buf_size_ - kEstimatorMeanCache; }
+
+  friend struct StateEstimatorTestPeer;  // tests: switch the reuse off, compare bit for bit
 
   // Layout: what every IMU sample and estimate touches first (prefetch_state), up to the
   // core's head; the rest of the core (prefetch_update), the PassThrough truth, the buffer.
@@ -219,6 +241,7 @@ class StateEstimator {
   bool have_imu_ = false;
   bool lp_started_ = false;
   bool have_truth_ = false;
+  bool reuse_output_means_ = true;
   int buf_head_ = 0;
   int buf_size_ = 0;
   double last_pose_t_s_ = -1e300;  // capture time of the newest accepted pose
@@ -231,6 +254,7 @@ class StateEstimator {
   Core core_;
   StateEstimate truth_;  // PassThrough
   std::array<ImuSample, kEstimatorImuBuffer> buf_{};
+  std::array<Mean, kEstimatorMeanCache> means_{};
 };
 
 }  // namespace phui

@@ -24,6 +24,12 @@
 #include "vehicles/state_estimator.hpp"
 
 namespace phui {
+
+// switches the core's reuse of the output's means off (the reference for the reuse test)
+struct StateEstimatorTestPeer {
+  static void set_reuse_output_means(StateEstimator& e, bool on) { e.reuse_output_means_ = on; }
+};
+
 namespace {
 
 constexpr double kImuRate_Hz = 1000.0;
@@ -424,6 +430,84 @@ TEST(StateEstimator, OmegaLowPassReducesNoiseAsDesigned) {
   }
   const double alpha = 1.0 - std::exp(-2.0 * kPi * 20.0 * kDt);
   EXPECT_NEAR(std::sqrt(s_lp / s_raw), std::sqrt(alpha / (2.0 - alpha)), 0.1 * std::sqrt(alpha / (2.0 - alpha)));
+}
+
+// The core takes its mean after each IMU sample from the output (which computed it from
+// the same state with the same function) instead of propagating it again. That is a cache:
+// the estimates must equal, bit for bit, those of an estimator that propagates everything
+// itself: with short and long latencies (long: more buffered samples than the cache
+// keeps, so the oldest are propagated again), IMU gaps (pose-only intervals, where the
+// core and output predict without the IMU) and poses newer than every IMU sample (which
+// leave the core ahead of the IMU stream: without latency compensation and with IMU
+// samples that arrive later than the poses).
+TEST(StateEstimator, CoreReusesTheOutputsMeansBitForBit) {
+  struct Case {
+    double latency_s;
+    bool compensate;
+    double imu_gap_start_s, imu_gap_end_s;
+    int imu_delay_steps;
+  };
+  for (const Case& c : {Case{0.005, true, 1.0, 1.2, 0}, Case{0.045, true, 0.7, 0.8, 0},
+                        Case{0.012, false, 1.3, 1.35, 0}, Case{0.002, false, 1.3, 1.35, 15}}) {
+    StateEstimatorParams p;
+    p.compensate_latency = c.compensate;
+    StateEstimator with(p), without(p);
+    StateEstimatorTestPeer::set_reuse_output_means(without, false);
+    SimConfig cfg;
+    Sensors sensors(cfg, 11);
+    std::deque<std::pair<double, PoseSample>> in_flight;
+    std::deque<ImuSample> imu_in_flight;
+    int64_t next_slot = 0;
+    int64_t differing = 0;
+    for (int64_t k = 0; k <= 2500; ++k) {
+      const double t = static_cast<double>(k) * kDt;
+      const Truth x = trajectory(t, 2.0);
+      const ImuSample imu = sensors.imu(t, x);
+      if (!(t >= c.imu_gap_start_s && t < c.imu_gap_end_s)) imu_in_flight.push_back(imu);
+      const int delay_steps = t < 1.0 ? c.imu_delay_steps : 0;  // late IMU samples, then on time
+      while (!imu_in_flight.empty() && imu_in_flight.front().t_s <= t - delay_steps * kDt + 1e-9) {
+        with.on_imu(imu_in_flight.front());
+        without.on_imu(imu_in_flight.front());
+        imu_in_flight.pop_front();
+      }
+      if (t + 1e-9 >= static_cast<double>(next_slot) / kPoseRate_Hz) {
+        next_slot = static_cast<int64_t>(std::floor((t + 1e-9) * kPoseRate_Hz)) + 1;
+        in_flight.emplace_back(t + c.latency_s, sensors.pose(t, x));
+      }
+      while (!in_flight.empty() && in_flight.front().first <= t + 1e-9) {
+        with.on_pose(in_flight.front().second);
+        without.on_pose(in_flight.front().second);
+        in_flight.pop_front();
+      }
+      const StateEstimate a = with.estimate(t), b = without.estimate(t);
+      const bool same = a.p_W_m == b.p_W_m && a.v_W_mps == b.v_W_mps && a.R_WB == b.R_WB &&
+                        a.omega_B_radps == b.omega_B_radps && a.accel_W_mps2 == b.accel_W_mps2 &&
+                        a.gyro_bias_B_radps == b.gyro_bias_B_radps && a.accel_bias_B_mps2 == b.accel_bias_B_mps2 &&
+                        a.pose_valid == b.pose_valid;
+      if (!same) ++differing;
+    }
+    SCOPED_TRACE("latency " + std::to_string(c.latency_s));
+    EXPECT_EQ(differing, 0);
+    EXPECT_EQ(with.position_sigma_m(), without.position_sigma_m());
+    EXPECT_EQ(with.attitude_sigma_rad(), without.attitude_sigma_rad());
+    // the reuse really happened (and, with the long latency, the fallback too)
+    // the reuse really happened where it can: the core consumes the oldest buffered
+    // samples, the cache keeps the newest, so beyond ~kEstimatorMeanCache samples of
+    // latency the core propagates them itself; while the poses are newer than the IMU
+    // samples nothing is buffered for the core
+    EXPECT_EQ(without.stats().core_means_reused, 0);
+    if (c.latency_s > kEstimatorMeanCache * kDt) {
+      EXPECT_GT(with.stats().core_means_computed, 2000);
+    } else if (c.imu_delay_steps > 0) {  // the core is ahead of the late IMU samples until 1 s
+      EXPECT_GT(with.stats().core_means_reused, 500);
+      EXPECT_EQ(with.stats().core_means_computed, 0);
+    } else {
+      EXPECT_GT(with.stats().core_means_reused, 2000);
+      EXPECT_EQ(with.stats().core_means_computed, 0);
+    }
+    EXPECT_EQ(with.stats().pose_accepted, without.stats().pose_accepted);
+    EXPECT_GT(with.stats().pose_accepted, 250);
+  }
 }
 
 }  // namespace
