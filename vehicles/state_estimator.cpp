@@ -66,6 +66,16 @@ void symmetrize(M& P) {
   }
 }
 
+// symmetrize() of a matrix whose off-diagonal 3×3 blocks are already exact transposes of
+// each other (½(a + a) = a): the same result, from its diagonal blocks alone
+template <class M>
+void symmetrize_diagonal_blocks(M& P) {
+  for (int b = 0; b < P.rows(); b += 3) {
+    auto D = P.template block<3, 3>(b, b);
+    symmetrize(D);
+  }
+}
+
 }  // namespace
 
 std::string validate_state_estimator_params(const StateEstimatorParams& p) {
@@ -221,7 +231,7 @@ void StateEstimator::propagated_covariance(Mat9& P_t, Mat6& P_r) const {
   P_t.block<3, 3>(3, 6) = row_v_b;
   P_t.block<3, 3>(6, 3) = row_v_b.transpose();
   P_t.block<3, 3>(6, 6) = G + q_b * T * I3;
-  symmetrize(P_t);
+  symmetrize_diagonal_blocks(P_t);  // the off-diagonal blocks were written as transposes
 
   const double q_g = q.use_imu ? params_.gyro_noise_density_radps_per_sqrtHz * params_.gyro_noise_density_radps_per_sqrtHz
                                : params_.pose_only_gyro_psd_rad2ps;
@@ -242,7 +252,7 @@ void StateEstimator::propagated_covariance(Mat9& P_t, Mat6& P_r) const {
   P_r.block<3, 3>(0, 3) = Ptb;
   P_r.block<3, 3>(3, 0) = Ptb.transpose();
   P_r.block<3, 3>(3, 3) = Gr + q_bg * T * I3;
-  symmetrize(P_r);
+  symmetrize_diagonal_blocks(P_r);
 }
 
 void StateEstimator::flush_covariance() {
