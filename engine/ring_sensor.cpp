@@ -35,6 +35,7 @@ void RingSensor::reset() {
     reading_[i] = SensorReading{};
   }
   idle_ = zero_is_idle_;
+  changed_ = true;  // the readings went back to their defaults
 }
 
 void RingSensor::prefetch_head() const {
@@ -43,10 +44,19 @@ void RingSensor::prefetch_head() const {
 
 void RingSensor::prefetch_channels() const { prefetch(&ch_, static_cast<size_t>(n_) * sizeof(Channel)); }
 
-bool RingSensor::update(double t_s, const std::array<double, kMaxSensors>& f_N) {
+bool RingSensor::update(double t_s, const std::array<double, kMaxSensors>& f_N) { return sample(t_s, f_N, false); }
+
+bool RingSensor::update_zero(double t_s) {
+  static const std::array<double, kMaxSensors> kZero{};
+  return sample(t_s, kZero, true);
+}
+
+bool RingSensor::sample(double t_s, const std::array<double, kMaxSensors>& f_N, bool zero) {
+  changed_ = false;
   // sample-and-hold at the readout rate: sample k at t0 + k·period (no drift)
   if (!sampled_once_) {
     sampled_once_ = true;
+    changed_ = true;  // the first sample (since construction or reset()): report a change
     t0_s_ = t_s;
     sample_index_ = 1;
   } else {
@@ -59,6 +69,7 @@ bool RingSensor::update(double t_s, const std::array<double, kMaxSensors>& f_N) 
   }
 
   if (idle_) {  // zero forces change nothing (see idle()): the channels are not read
+    if (zero) return true;
     bool any_force = false;
     for (int i = 0; i < n_; ++i) any_force = any_force || (std::isfinite(f_N[i]) && f_N[i] > 0.0);
     if (!any_force) return true;
@@ -70,7 +81,9 @@ bool RingSensor::update(double t_s, const std::array<double, kMaxSensors>& f_N) 
     SensorReading& r = reading_[i];
     if (c.kind == SensorKind::ForceSensor) {
       const double q = std::floor(f / c.quantum_N);
-      r.level = static_cast<uint8_t>(std::clamp(q, 0.0, static_cast<double>(c.max_level)));
+      const uint8_t level = static_cast<uint8_t>(std::clamp(q, 0.0, static_cast<double>(c.max_level)));
+      changed_ = changed_ || level != r.level;
+      r.level = level;
       r.active = r.level > 0;
       continue;
     }
@@ -88,6 +101,7 @@ bool RingSensor::update(double t_s, const std::array<double, kMaxSensors>& f_N) 
       r.active = raw;
       r.level = raw ? 1 : 0;
       c.pending = false;
+      changed_ = true;
     }
   }
   for (int i = 0; i < n_; ++i) idle = idle && !reading_[i].active && !ch_[i].pending;

@@ -27,6 +27,10 @@ class RingSensor {
 
   // (t, f) => readings (held between samples). Returns true when this call sampled.
   bool update(double t_s, const std::array<double, kMaxSensors>& f_N);
+  // update() with every force 0 (the same result, without reading the forces)
+  bool update_zero(double t_s);
+  // the last update changed a reading (an active state or a level)
+  bool changed() const { return changed_; }
 
   const std::array<SensorReading, kMaxSensors>& readings() const { return reading_; }
   int n_sensors() const { return n_; }
@@ -43,6 +47,9 @@ class RingSensor {
   void prefetch_channels() const;
 
  private:
+  // update(); zero: f_N is known to be all zeros
+  bool sample(double t_s, const std::array<double, kMaxSensors>& f_N, bool zero);
+
   struct Channel {
     SensorKind kind = SensorKind::PushButton;
     double activation_N = 0.5;
@@ -60,6 +67,7 @@ class RingSensor {
   bool sampled_once_ = false;
   bool zero_is_idle_ = true;  // no push button activates at zero force
   bool idle_ = true;
+  bool changed_ = false;
   int64_t sample_index_ = 0;  // index of the next sample after t0
   double t0_s_ = 0.0;
   std::array<SensorReading, kMaxSensors> reading_{};

@@ -249,6 +249,9 @@ struct World::VehicleSlot {
   // nor copies them (their lines stay out of the cache)
   bool ring_load_zero = true;
   bool ring_force_zero = true;
+  // snap.ring_reading are the ring sensor's readings as they are (no override applied to
+  // them): while the sensor reports no change and no override exists, they stay so
+  bool readings_as_sensed = false;
 
   // manual control
   std::array<double, kNumRotors> manual_cmd{};
@@ -1545,26 +1548,14 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
     sn.ring_unsupported_B_N = s.ring_load.unsupported_B_N;
     s.ring_force_zero = s.ring_load_zero;
   }
-  s.ring_sensor->update(t, sn.ring_force_N);
-  const auto& sensed = s.ring_sensor->readings();
-  std::array<SensorReading, kMaxSensors> readings = sensed;
-  for (const VehicleSlot::ButtonOverride& o : s.button_overrides) {  // HIL presses
-    if (!(t >= o.from_s && t < o.to_s)) continue;
-    for (int i = 0; i < sn.n_sensors; ++i) {
-      if (!(o.mask >> i & 1u)) continue;
-      const SensorParams& sp = s.plant->params().ring.sensors[i];
-      const int max_level = sp.kind == SensorKind::ForceSensor ? (1 << sp.bits) - 1 : 1;
-      readings[i].active = true;
-      readings[i].level = static_cast<uint8_t>(std::clamp<int>(o.level, 1, max_level));
-    }
+  if (s.ring_force_zero) {  // the forces just written (or kept) are zeros
+    s.ring_sensor->update_zero(t);
+  } else {
+    s.ring_sensor->update(t, sn.ring_force_N);
   }
   s.buttons_changed = 0;
-  for (int i = 0; i < sn.n_sensors; ++i) {
-    if (readings[i].active != sn.ring_reading[i].active || readings[i].level != sn.ring_reading[i].level) {
-      s.buttons_changed |= 1u << i;  // the event is emitted after the fan-out, in slot order
-    }
-    sn.ring_reading[i] = readings[i];
-  }
+  // the snapshot's readings stay the sensor's while it reports no change and nothing overrides them
+  if (!s.readings_as_sensed || s.ring_sensor->changed() || !s.button_overrides.empty()) post_update_readings(s, t);
   mark(WorldStage::Ring);
 
   // sensors: (truth) => samples => state estimate (the mocap steps first, so that the
@@ -1625,6 +1616,32 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
     mark(WorldStage::Stack);
   }
   sn.armed = s.armed;
+}
+
+void World::post_update_readings(VehicleSlot& s, double t) {
+  // (the ring sensor's readings, the button overrides active at t) => the snapshot's
+  // readings, the buttons that changed flagged in buttons_changed
+  VehicleSnapshot& sn = s.snap;
+  std::array<SensorReading, kMaxSensors> readings = s.ring_sensor->readings();
+  bool overridden = false;
+  for (const VehicleSlot::ButtonOverride& o : s.button_overrides) {  // HIL presses
+    if (!(t >= o.from_s && t < o.to_s)) continue;
+    for (int i = 0; i < sn.n_sensors; ++i) {
+      if (!(o.mask >> i & 1u)) continue;
+      const SensorParams& sp = s.plant->params().ring.sensors[i];
+      const int max_level = sp.kind == SensorKind::ForceSensor ? (1 << sp.bits) - 1 : 1;
+      readings[i].active = true;
+      readings[i].level = static_cast<uint8_t>(std::clamp<int>(o.level, 1, max_level));
+      overridden = true;
+    }
+  }
+  for (int i = 0; i < sn.n_sensors; ++i) {
+    if (readings[i].active != sn.ring_reading[i].active || readings[i].level != sn.ring_reading[i].level) {
+      s.buttons_changed |= 1u << i;  // the event is emitted after the fan-out, in slot order
+    }
+    sn.ring_reading[i] = readings[i];
+  }
+  s.readings_as_sensed = !overridden;
 }
 
 // ---- reading ----------------------------------------------------------------------------

@@ -321,6 +321,7 @@ class World {
   void pre_step_forces(VehicleSlot& s, double t) const;
   static void post_update_vehicles(void* world, int begin, int end, int worker);
   void post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof);
+  void post_update_readings(VehicleSlot& s, double t);
   // cache hints for a vehicle coming up in a loop (vehicles/prefetch.hpp; never change a
   // result): its slot's hot lines first, the objects the slot points to once the slot is
   // in cache, what those point to last (a few vehicles ahead, one level per vehicle)

@@ -152,5 +152,49 @@ TEST(RingSensor, ForceSensorLevelsAreQuantisedAndClamped) {
   }
 }
 
+// update_zero(t) is update(t, zeros); changed() says whether that call changed a reading
+// (the World skips re-copying the readings otherwise). A sequence of pushes and releases
+// through a debounced button, a hysteresis button and an m-bit force sensor, at a readout
+// rate slower than the calls.
+TEST(RingSensor, UpdateZeroIsUpdateWithZerosAndChangedFlagsEveryChange) {
+  RingParams ring = paper_ring(0.34, 0.5);
+  ring.readout_rate_Hz = 500.0;
+  ring.sensors[1].hysteresis_N = 0.2;
+  ring.sensors[2].debounce_s = 0.003;
+  ring.sensors[3].kind = SensorKind::ForceSensor;
+  ring.sensors[3].bits = 3;
+  RingSensor a(ring), b(ring);
+  int changes = 0;
+  for (int k = 0; k < 400; ++k) {
+    const double t = 0.001 * k;
+    std::array<double, kMaxSensors> f{};
+    const int phase = (k / 25) % 4;  // pushes on, off, on (stronger), off
+    if (phase == 0 || phase == 2) {
+      f[1] = phase == 0 ? 0.8 : 0.4;
+      f[2] = 0.9;
+      f[3] = phase == 0 ? 0.7 : 2.2;
+    }
+    const bool zero = phase == 1 || phase == 3;
+    const std::array<SensorReading, kMaxSensors> before = a.readings();
+    const bool sampled_a = zero ? a.update_zero(t) : a.update(t, f);
+    const bool sampled_b = b.update(t, f);
+    EXPECT_EQ(sampled_a, sampled_b) << "k " << k;
+    bool differs = false;
+    for (int i = 0; i < kMaxSensors; ++i) {
+      EXPECT_EQ(a.readings()[i].active, b.readings()[i].active) << "k " << k << " sensor " << i;
+      EXPECT_EQ(a.readings()[i].level, b.readings()[i].level) << "k " << k << " sensor " << i;
+      differs = differs || a.readings()[i].active != before[i].active || a.readings()[i].level != before[i].level;
+    }
+    EXPECT_EQ(a.changed(), b.changed()) << "k " << k;
+    if (k > 0) {
+      EXPECT_EQ(a.changed(), differs) << "k " << k;  // the first sample always reports one
+    }
+    if (differs) ++changes;
+  }
+  EXPECT_GE(changes, 16) << "4 channels, 8 pushes and releases each";
+  a.reset();
+  EXPECT_TRUE(a.changed());
+}
+
 }  // namespace
 }  // namespace phui
