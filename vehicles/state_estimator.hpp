@@ -205,10 +205,11 @@ class StateEstimator {
   // re-propagated through the buffered samples by the same function from the same state,
   // so when the core consumes a sample its mean is exactly this (bit for bit): it is
   // copied, not propagated a second time (propagate_mean, ~300 instructions).
-  struct Mean {
+  struct alignas(64) Mean {  // 120 bytes on exactly two cache lines
     Vec3 p = Vec3::Zero(), v = Vec3::Zero();
     Mat3 R = Mat3::Identity();
   };
+
 
   static Input input_of(const ImuSample& s) { return Input{s.gyro_B_radps, s.accel_B_mps2, true}; }
   bool interval_uses_imu(const Input& a, const Input& b, double span_s) const;
