@@ -214,6 +214,7 @@ struct alignas(64) World::WorkerProfile {
 // which the workers have just written).
 struct alignas(64) World::WorkerReport {
   bool events = false;  // a vehicle's buttons changed, or it has or had contact partners
+  int ahead = 0;        // vehicles whose next pre-update it did (pre_step_ahead)
 };
 
 // Ring contacts buffered per vehicle and step (beyond it they are applied on the calling
@@ -252,6 +253,13 @@ struct World::VehicleSlot {
   // snap.ring_reading are the ring sensor's readings as they are (no override applied to
   // them): while the sensor reports no change and no override exists, they stay so
   bool readings_as_sensed = false;
+  // the pre-update of the step that starts at step count ahead_step (pre-step state,
+  // motors, forces on the body) was done at the end of the previous post-update (see
+  // WorldDef::pre_update_ahead); -1: not done
+  int64_t ahead_step = -1;
+  // snap.n_contacts, contacts_not_listed and n_partners belong to the post-update at step
+  // count contacts_step; at any other step they are stale and cleared on first use
+  int64_t contacts_step = -1;
 
   // manual control
   std::array<double, kNumRotors> manual_cmd{};
@@ -358,7 +366,10 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
   if (!s.alive) return;
   s.plant->prefetch_plant();
   if (post) {
-    s.plant->prefetch_body_state();  // the rest of the body is Bullet's, and not read again this step
+    // the rest of the body is Bullet's, and not read again this step, but for the force
+    // accumulators that the next step's pre-update, run ahead, writes
+    s.plant->prefetch_body_state();
+    prefetch(&s.body->getTotalForce(), 2 * sizeof(btVector3));
   } else {
     prefetch(s.body, sizeof(btRigidBody));  // the Bullet step that follows reads all of it
   }
@@ -668,6 +679,7 @@ bool World::remove_vehicle(VehicleId id) {
   VehicleSlot* s = slot(id);
   if (!s) return false;
   impl_->world.removeRigidBody(s->plant->body());
+  if (s->ahead_step == steps_) --n_ahead_;  // its pre-update done ahead goes with it
   const uint32_t gen = s->generation;
   *s = VehicleSlot{};
   s->generation = gen;  // the next occupant increments it
@@ -934,6 +946,7 @@ void World::apply_queued_commands() {
   // (queued commands, in call order) => stacks, scripts, disturbances
   const double t = time_s();
   for (QueuedCommand& q : queue_) {
+    if (VehicleSlot* v = slot(q.vehicle)) undo_ahead(*v);  // any change to a vehicle: its pre-update anew
     switch (q.kind) {
       case QueuedCommand::Kind::Act: {
         AvatarSlot* a = slot(q.avatar);
@@ -1079,15 +1092,23 @@ AvatarVehicleView view_of(const VehiclePlant& plant) {
 
 void World::pre_update() {
   // (queued commands, scripts, motor commands, disturbances) => forces on the Bullet bodies
-  apply_queued_commands();
+  apply_queued_commands();  // undoes the ahead pre-update of each vehicle it changes
   const double t = time_s();
 
   // vehicles: pre-step state, accumulators (per vehicle, on the pool); without avatars
-  // nothing runs between that and the forces, so both are one pass per vehicle
+  // nothing runs between that and the forces, so both are one pass per vehicle, and it
+  // already ran at the end of the last post-update for the vehicles with ahead_step set
   const size_t n_slots = vehicles_.size();
   if (n_avatars_ == 0) {
+    ahead_used_ += n_ahead_;
+    if (n_ahead_ == n_vehicles_) return;  // every vehicle's pre-update is done
     impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles, this, false);
     return;
+  }
+  if (n_ahead_ > 0) {  // an avatar came in since: its grip forces go before the rotors'
+    for (auto& sp : vehicles_) {
+      if (sp->alive) undo_ahead(*sp);
+    }
   }
   impl_->pool.run(static_cast<int>(n_slots), &World::pre_update_vehicles_state, this, false);
 
@@ -1192,9 +1213,35 @@ void World::pre_step_state(VehicleSlot& s) {
   }
   s.n_ring_F = 0;
   s.ring_eager = false;
+}
+
+void World::clear_contacts(VehicleSlot& s, int64_t post_step) {
+  // (a vehicle) => no contacts listed for the post-update at step count post_step yet
   s.snap.n_contacts = 0;
   s.snap.contacts_not_listed = 0;
   s.n_partners = 0;
+  s.contacts_step = post_step;
+}
+
+void World::pre_step_ahead(VehicleSlot& s, double t) {
+  // (a vehicle after its post-update at time t) => the next step's pre-update done now,
+  // while its slot, plant and body are in cache (the same computation on the same state
+  // as pre_update would do; undone by undo_ahead if a command for it comes first)
+  pre_step_state(s);
+  pre_step_forces(s, t);
+  s.ahead_step = steps_;
+}
+
+void World::undo_ahead(VehicleSlot& s) {
+  // (a vehicle whose pre-update ran ahead) => as if it had not: the body's force
+  // accumulators zero again (as Bullet leaves them after a step) and the motors at the
+  // speeds the snapshot recorded after the step; pre_update then does it the normal way
+  if (s.ahead_step != steps_) return;
+  s.body->clearForces();
+  s.plant->set_rotor_speed_radps(s.snap.rotor_speed_radps);
+  s.ahead_step = -1;
+  --n_ahead_;
+  ++ahead_undone_;
 }
 
 void World::pre_step_forces(VehicleSlot& s, double t) const {
@@ -1247,8 +1294,11 @@ void World::pre_update_slots(int begin, int end, bool state, bool forces) {
     if (vi + 2 < n) prefetch_vehicle_slot(*vehicles_[static_cast<size_t>(vi + 2)], false);
     if (vi + 1 < n) prefetch_vehicle_parts(*vehicles_[static_cast<size_t>(vi + 1)], false);
     VehicleSlot& s = *vehicles_[static_cast<size_t>(vi)];
-    if (!s.alive) continue;
-    if (state) pre_step_state(s);
+    if (!s.alive || s.ahead_step == steps_) continue;
+    if (state) {
+      pre_step_state(s);
+      clear_contacts(s, steps_ + 1);  // grips (pre_update) and manifolds (post_update) add to them
+    }
     if (forces) pre_step_forces(s, t);
   }
 }
@@ -1318,6 +1368,7 @@ void World::post_update() {
         const ContactPartner& other = who[1 - k];
         if (kind[k] == kEntityVehicle) {
           VehicleSlot& s = *vehicles_[index[k]];
+          if (s.contacts_step != steps_) clear_contacts(s, steps_);  // the previous step's
           const Vec3 r_W = point - s.p0;
           const Vec3 tau_W = r_W.cross(F);
           s.F_contact_W += F;
@@ -1371,8 +1422,14 @@ void World::post_update() {
   // 2. vehicles (parallel, each slot on one thread): truth, ring, sensors, stack
   const Clock::time_point t_vehicles = profile_step_ ? Clock::now() : Clock::time_point{};
   if (profile_step_) profile_[WorldStage::Contacts] += ns_between(t_contacts, t_vehicles);
-  for (WorkerReport& r : worker_reports_) r.events = false;
+  for (WorkerReport& r : worker_reports_) {
+    r.events = false;
+    r.ahead = 0;
+  }
+  ahead_now_ = def_.pre_update_ahead && n_avatars_ == 0;
   impl_->pool.run(static_cast<int>(vehicles_.size()), &World::post_update_vehicles, this);
+  n_ahead_ = 0;
+  for (const WorkerReport& r : worker_reports_) n_ahead_ += r.ahead;
   const Clock::time_point t_events = profile_step_ ? Clock::now() : Clock::time_point{};
   if (profile_step_) profile_[WorldStage::Vehicles] += ns_between(t_vehicles, t_events);
 
@@ -1475,6 +1532,7 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
   const double t = w.time_s();
   const int n = static_cast<int>(w.vehicles_.size());  // hints past `end`: see pre_update_slots
   bool events = false;  // for the events pass (WorkerReport)
+  int ahead = 0;        // pre-updates of the next step done (WorkerReport)
   for (int vi = begin; vi < end; ++vi) {
     if (vi + 3 < n) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
     if (vi + 2 < n) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_);
@@ -1488,8 +1546,14 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
       w.observer_(w.observer_ctx_, s.snap.id, s.snap);
       if (prof) prof->ns[static_cast<int>(WorldStage::Observer)] += ns_between(t0, Clock::now());
     }
+    if (w.ahead_now_ && !s.wind) {  // (a wind's turbulence state is not rolled back by undo_ahead)
+      w.pre_step_ahead(s, t);
+      ++ahead;
+    }
   }
-  if (events) w.worker_reports_[static_cast<size_t>(worker)].events = true;  // a worker may run several chunks
+  WorkerReport& report = w.worker_reports_[static_cast<size_t>(worker)];
+  if (events) report.events = true;  // a worker may run several chunks
+  report.ahead += ahead;
 }
 
 void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
@@ -1508,6 +1572,7 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
   const VehiclePlant& plant = *s.plant;
   const VehicleParams& P = plant.params();
   const VehicleParams& N = s.def.nominal;
+  if (s.contacts_step != steps_) clear_contacts(s, steps_);  // no contacts this step
 
   // true state after the step
   sn.t_s = t;

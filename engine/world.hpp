@@ -286,6 +286,10 @@ class World {
   // ---- profiling (wall clock; never part of any output) ----
   // Times every `sample_every`-th step stage by stage (0: off, the default) and resets
   // the profile. Cheap when off (one branch per stage).
+  // vehicle pre-updates done ahead and used (WorldDef::pre_update_ahead), and undone
+  int64_t pre_updates_ahead() const { return ahead_used_; }
+  int64_t pre_updates_undone() const { return ahead_undone_; }
+
   void set_profiling(int sample_every);
   const WorldProfile& profile() const { return profile_; }
   int threads() const;  // the pool's size (WorldDef::threads)
@@ -319,6 +323,9 @@ class World {
   void pre_update_slots(int begin, int end, bool state, bool forces);
   static void pre_step_state(VehicleSlot& s);
   void pre_step_forces(VehicleSlot& s, double t) const;
+  static void clear_contacts(VehicleSlot& s, int64_t post_step);
+  void pre_step_ahead(VehicleSlot& s, double t);
+  void undo_ahead(VehicleSlot& s);
   static void post_update_vehicles(void* world, int begin, int end, int worker);
   void post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof);
   void post_update_readings(VehicleSlot& s, double t);
@@ -341,6 +348,9 @@ class World {
   int64_t steps_ = 0;
   int n_vehicles_ = 0;
   int n_avatars_ = 0;
+  int n_ahead_ = 0;         // vehicles whose pre-update for step steps_ is done (ahead_step)
+  bool ahead_now_ = false;  // this post-update does the next pre-update (pre_update_ahead)
+  int64_t ahead_used_ = 0, ahead_undone_ = 0;
   VehicleObserver observer_ = nullptr;  // set_vehicle_observer
   void* observer_ctx_ = nullptr;
   // profiling (set_profiling)

@@ -80,6 +80,13 @@ struct WorldDef {
   // 30 1.4 vs 1.3, 64 1.20 vs 1.28, 100 1.14 vs 1.39. 0: every pass uses the threads
   // (tests of the parallel paths in small worlds). Results are the same either way.
   int parallel_min_items = 64;
+  // Without avatars, each vehicle's pre-update of the next step (pre-step state, motors,
+  // rotor forces, disturbances, drag) runs at the end of its post-update, while its slot,
+  // plant and body are still in cache, instead of in a pass of its own at the start of the
+  // next step: the same computation on the same state, so the same bits. A command for a
+  // vehicle before that step, or an avatar added, undoes it and it runs the normal way;
+  // vehicles in wind always run it the normal way. false: never ahead (tests compare both).
+  bool pre_update_ahead = true;
 };
 
 // ---- vehicle ---------------------------------------------------------------------------

@@ -21,7 +21,8 @@ namespace phui {
 enum class WorldStage : int {
   // serial (calling thread, wall time)
   PreUpdate,  // queued commands, avatar actions and arm/grip forces, motors, rotor forces,
-              // disturbances, drag
+              // disturbances, drag (the per-vehicle part, when it ran ahead at the end of
+              // the vehicle's post-update (WorldDef::pre_update_ahead), is in Vehicles)
   Physics,    // btDiscreteDynamicsWorld::stepSimulation (one step)
   Contacts,   // manifolds → contact forces, per-vehicle ring-force buffers, partners
   Vehicles,   // the parallel per-vehicle section (wall time of the whole fan-out)
