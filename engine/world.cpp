@@ -1426,7 +1426,8 @@ void World::post_update() {
     r.events = false;
     r.ahead = 0;
   }
-  ahead_now_ = def_.pre_update_ahead && n_avatars_ == 0;
+  ahead_now_ = n_avatars_ == 0 && (def_.pre_update_ahead == PreUpdateAhead::Always ||
+                                   (def_.pre_update_ahead == PreUpdateAhead::WithThreads && impl_->pool.size() > 1));
   impl_->pool.run(static_cast<int>(vehicles_.size()), &World::post_update_vehicles, this);
   n_ahead_ = 0;
   for (const WorkerReport& r : worker_reports_) n_ahead_ += r.ahead;

@@ -45,6 +45,13 @@ struct AvatarId {
 
 // ---- world -----------------------------------------------------------------------------
 
+// When the World runs a vehicle's pre-update ahead (WorldDef::pre_update_ahead).
+enum class PreUpdateAhead : uint8_t {
+  Never,
+  WithThreads,  // when WorldDef::threads > 1 (the default)
+  Always
+};
+
 struct WorldDef {
   double physics_dt_s = 0.001;                        // fixed physics step (1 kHz)
   Vec3 gravity_W_mps2 = Vec3(0.0, 0.0, -kGravity_mps2);  // true gravity (W = North-West-Up)
@@ -80,13 +87,17 @@ struct WorldDef {
   // 30 1.4 vs 1.3, 64 1.20 vs 1.28, 100 1.14 vs 1.39. 0: every pass uses the threads
   // (tests of the parallel paths in small worlds). Results are the same either way.
   int parallel_min_items = 64;
-  // Without avatars, each vehicle's pre-update of the next step (pre-step state, motors,
-  // rotor forces, disturbances, drag) runs at the end of its post-update, while its slot,
-  // plant and body are still in cache, instead of in a pass of its own at the start of the
-  // next step: the same computation on the same state, so the same bits. A command for a
-  // vehicle before that step, or an avatar added, undoes it and it runs the normal way;
-  // vehicles in wind always run it the normal way. false: never ahead (tests compare both).
-  bool pre_update_ahead = true;
+  // Ahead: without avatars, each vehicle's pre-update of the next step (pre-step state,
+  // motors, rotor forces, disturbances, drag) runs at the end of its post-update, while its
+  // slot, plant and body are still in cache, instead of in a pass of its own at the start
+  // of the next step: the same computation on the same state, so the same bits. A command
+  // for a vehicle before that step, or an avatar added, undoes it and it runs the normal
+  // way; vehicles in wind always run it the normal way. Measured (`phui stress`, wall per
+  // vehicle-step, alternating runs, medians of 5–7): with 2 threads it saves a hand-off to
+  // the pool per step, 0.83 -> 0.78 µs at 100 vehicles and 0.98 -> 0.95 µs at 1000; with
+  // one thread it is no faster (1000 vehicles: 1.24 either way) or slower (100: 0.93 ->
+  // 0.97 µs), so by default it is used with threads only.
+  PreUpdateAhead pre_update_ahead = PreUpdateAhead::WithThreads;
 };
 
 // ---- vehicle ---------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-// WorldDef::pre_update_ahead: each vehicle's pre-update of the next step (pre-step state,
+// WorldDef::pre_update_ahead (here Always against Never): each vehicle's pre-update of the next step (pre-step state,
 // motors, rotor forces, disturbances, drag) runs at the end of its post-update instead of
 // in a pass at the start of the next step. It must change nothing: two worlds, one with it
 // and one without, stepped side by side through everything that can come between two
@@ -38,7 +38,7 @@ Pair make_pair_of_worlds(int threads) {
     WorldDef d = sc.value().world;
     d.threads = threads;
     d.parallel_min_items = 0;
-    d.pre_update_ahead = ahead;
+    d.pre_update_ahead = ahead ? PreUpdateAhead::Always : PreUpdateAhead::Never;
     auto w = std::make_unique<World>(d);
     std::vector<VehicleId> ids;
     for (std::size_t i = 0; i < sc.value().vehicles.size(); ++i) {
@@ -164,6 +164,26 @@ void run_side_by_side(int threads) {
 
 TEST(WorldPreUpdateAhead, SameResultsAsThePassAtTheStepsStartOneThread) { run_side_by_side(1); }
 TEST(WorldPreUpdateAhead, SameResultsAsThePassAtTheStepsStartTwoThreads) { run_side_by_side(2); }
+
+// the default runs ahead with threads only
+TEST(WorldPreUpdateAhead, DefaultRunsAheadWithThreadsOnly) {
+  for (const int threads : {1, 2}) {
+    WorldDef d;
+    d.threads = threads;
+    d.parallel_min_items = 0;
+    World w(d);
+    VehicleDef v;
+    v.name = std::string(1, 'v');  // not = "v": GCC 12's -Wrestrict false positive (PR105329)
+    v.p_W_m = Vec3(0.0, 0.0, 1.0);
+    ASSERT_TRUE(w.add_vehicle(v).ok());
+    w.step_for(0.01);
+    if (threads == 1) {
+      EXPECT_EQ(w.pre_updates_ahead(), 0);
+    } else {
+      EXPECT_EQ(w.pre_updates_ahead(), 9) << "every step but the first";
+    }
+  }
+}
 
 }  // namespace
 }  // namespace phui
