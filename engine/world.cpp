@@ -1527,7 +1527,8 @@ void World::post_update() {
 }
 
 void World::post_update_vehicles(void* world, int begin, int end, int worker) {
-  // (slots [begin, end)) => their truth, ring readings, estimates, stack commands
+  // (slots [begin, end)) => their truth, ring readings, estimates, stack commands, and,
+  // when ahead_now_, the next step's pre-update of each (its own body's forces)
   World& w = *static_cast<World*>(world);
   WorkerProfile* prof = w.profile_step_ ? &w.worker_profiles_[static_cast<size_t>(worker)] : nullptr;
   const double t = w.time_s();

@@ -13,6 +13,9 @@
 //                  (appliedImpulse / dt) → ring model → button readings; ground truth;
 //                  sensors → state estimate; on a control tick the vehicle's Stack runs
 //                  and its Command drives the motors from the next step on; events
+//   The per-vehicle part of the next PreUpdate may run at the end of a vehicle's
+//   PostUpdate instead (WorldDef::pre_update_ahead; writes that vehicle's body forces
+//   only), with the same result: a command for the vehicle or a new avatar undoes it.
 //
 // Ground truth, in the residual's convention (F in H, τ in B about the CoM), evaluated
 // for the step just taken from the forces that acted in it (pre-step pose):
