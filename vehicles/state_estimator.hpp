@@ -22,6 +22,9 @@
 // storing a covariance per IMU sample (the alternative, a state+covariance history that is
 // rewound, costs ~1 kB per entry). The core never lags more than max_pose_delay_s: older
 // IMU samples are consumed anyway, and poses older than the core are rejected (counted).
+// The output's mean after each of the newest kEstimatorMeanCache buffered samples is kept:
+// it is what the core's mean becomes when it consumes that sample (the same function from
+// the same state), so the core copies it instead of propagating the sample again.
 //
 // Integration: trapezoidal over each IMU interval (rotation with the mean rate, position
 // exact for linearly varying acceleration). The covariance is not propagated per IMU
@@ -209,7 +212,6 @@ class StateEstimator {
     Vec3 p = Vec3::Zero(), v = Vec3::Zero();
     Mat3 R = Mat3::Identity();
   };
-
 
   static Input input_of(const ImuSample& s) { return Input{s.gyro_B_radps, s.accel_B_mps2, true}; }
   bool interval_uses_imu(const Input& a, const Input& b, double span_s) const;
