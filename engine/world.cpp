@@ -357,9 +357,10 @@ void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
   prefetch(&s.def.nominal.gravity_mps2, sizeof(double));
 }
 
-void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step) {
+void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step, bool ahead) {
   // (slot, in cache) => the objects it points to requested: plant and Bullet body (for
-  // PostUpdate its pose and velocities only); for PostUpdate (of step `step`) also the
+  // PostUpdate its pose and velocities only, and its force accumulators when the next
+  // pre-update runs `ahead`); for PostUpdate (of step `step`) also the
   // heads of the ring sensor, mocap and estimator, the IMU and, when the step is one of
   // the vehicle's control ticks, the stack's state and the snapshot's measurement and
   // telemetry
@@ -367,9 +368,9 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
   s.plant->prefetch_plant();
   if (post) {
     // the rest of the body is Bullet's, and not read again this step, but for the force
-    // accumulators that the next step's pre-update, run ahead, writes
+    // accumulators when the next step's pre-update runs ahead (it writes them)
     s.plant->prefetch_body_state();
-    prefetch(&s.body->getTotalForce(), 2 * sizeof(btVector3));
+    if (ahead) prefetch(&s.body->getTotalForce(), 2 * sizeof(btVector3));
   } else {
     prefetch(s.body, sizeof(btRigidBody));  // the Bullet step that follows reads all of it
   }
@@ -1537,7 +1538,7 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
   int ahead = 0;        // pre-updates of the next step done (WorkerReport)
   for (int vi = begin; vi < end; ++vi) {
     if (vi + 3 < n) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
-    if (vi + 2 < n) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_);
+    if (vi + 2 < n) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_, w.ahead_now_);
     if (vi + 1 < n) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)], t);
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;

@@ -286,13 +286,13 @@ class World {
   // FNV-1a over every deterministic output of all vehicles and avatars, in slot order.
   uint64_t state_hash() const;
 
-  // ---- profiling (wall clock; never part of any output) ----
-  // Times every `sample_every`-th step stage by stage (0: off, the default) and resets
-  // the profile. Cheap when off (one branch per stage).
   // vehicle pre-updates done ahead and used (WorldDef::pre_update_ahead), and undone
   int64_t pre_updates_ahead() const { return ahead_used_; }
   int64_t pre_updates_undone() const { return ahead_undone_; }
 
+  // ---- profiling (wall clock; never part of any output) ----
+  // Times every `sample_every`-th step stage by stage (0: off, the default) and resets
+  // the profile. Cheap when off (one branch per stage).
   void set_profiling(int sample_every);
   const WorldProfile& profile() const { return profile_; }
   int threads() const;  // the pool's size (WorldDef::threads)
@@ -336,7 +336,7 @@ class World {
   // result): its slot's hot lines first, the objects the slot points to once the slot is
   // in cache, what those point to last (a few vehicles ahead, one level per vehicle)
   static void prefetch_vehicle_slot(const VehicleSlot& s, bool post);
-  static void prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step = 0);
+  static void prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step = 0, bool ahead = false);
   static void prefetch_vehicle_deep(const VehicleSlot& s, double t_s);
 
   WorldDef def_;
