@@ -1,5 +1,5 @@
 // World benchmarks: real-time factor of one vehicle, cost per vehicle-step for 1…1000
-// hovering vehicles, next to bare Bullet stepping of the same bodies (same compound shapes,
+// hovering vehicles (1…4000 in the alternating BM_OursVsBare), next to bare Bullet stepping of the same bodies (same compound shapes,
 // same solver settings, same rotor forces, but no ring model, sensors, stack or truth),
 // and heap allocations per step in steady state (global operator new, counted by a hook in
 // this binary only, + the system-heap blocks of Bullet's allocator, engine/bullet_heap.hpp).
@@ -317,7 +317,7 @@ BENCHMARK(BM_SingleVehicle_SimulatedSensors)->MinTime(1.0)->Unit(benchmark::kMic
 BENCHMARK(BM_WorldHover)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WorldHoverExactState)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_BareBullet)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_OursVsBare)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->Iterations(21)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OursVsBare)->Arg(1)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(2000)->Arg(4000)->Iterations(21)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace phui
