@@ -6,12 +6,12 @@
 // body, sensors, estimator, stack: separate objects, ~44 KiB per vehicle); bare Bullet ~33
 // lines on < 1 page per body. Once the pages a step touches outnumber what the TLB maps,
 // every vehicle's first touch of each of its pages pays for an address translation as well
-// as for the line. These two benchmarks separate the two costs:
+// as for the line. These benchmarks separate the two costs:
 //   BM_LoadsOnePerPage/P  P lines, one on each of P pages, visited in a random cycle
 //   BM_LoadsPacked/P      the same number of lines packed contiguously (P / 64 pages)
 //   BM_LoadsOnePerPageTHP/P  as OnePerPage, in memory madvised for 2 MiB huge pages (where
 //                         a host maps its guests' memory in 4 KiB pages, this changes nothing)
-// Both have the same lines in the caches; only the number of pages differs. The summary
+// All have the same lines in the caches; only the number of pages differs. The summary
 // prints the extra cost per page and the first P where it is a page-table walk (≥ 10 ns):
 // the TLB's reach.
 //   build/bench_memory
@@ -54,6 +54,7 @@ class Chain {
     const std::size_t align = huge_pages ? kHugePage : kPage;
     const std::size_t size = (bytes + align - 1) / align * align;
     mem_.reset(static_cast<char*>(std::aligned_alloc(align, size)));
+    if (!mem_) return;  // ok() is false
     if (huge_pages) madvise(mem_.get(), size, MADV_HUGEPAGE);  // a hint: the kernel may decline
     std::memset(mem_.get(), 0, bytes);  // fault every page in before timing
     std::vector<std::size_t> order(n);
@@ -70,6 +71,8 @@ class Chain {
     }
     start_ = line(order[0]);
   }
+
+  bool ok() const { return mem_ != nullptr; }
 
   // (loads) => the cycle followed that many steps; the end, so the loads cannot be elided
   const char* follow(int loads) const {
@@ -95,6 +98,10 @@ std::map<int, Row>& table() {
 
 // (a chain) => timed following it; counter ns_per_load (reported in seconds per load)
 void run(benchmark::State& state, const Chain& chain) {
+  if (!chain.ok()) {
+    state.SkipWithError("could not allocate the chain's memory");
+    return;
+  }
   benchmark::DoNotOptimize(chain.follow(kLoadsPerIteration));  // warm: caches and TLB
   for (auto _ : state) benchmark::DoNotOptimize(chain.follow(kLoadsPerIteration));
   const auto loads = static_cast<double>(state.iterations()) * kLoadsPerIteration;
@@ -159,14 +166,17 @@ int main(int argc, char** argv) {
   if (phui::table().empty()) return 0;
   std::printf("\nOne dependent load, P lines in a random cycle: packed (P/64 pages) vs one line per 4 KiB page\n");
   std::printf("%8s %12s %16s %18s %20s\n", "P", "packed ns", "one/page ns", "extra per page ns", "one/page, THP ns");
-  int walks_from = 0;
+  int walks_from = 0, rows = 0;
   for (const auto& [pages, row] : phui::table()) {
     if (row.packed_ns <= 0.0 || row.per_page_ns <= 0.0) continue;
+    ++rows;
     const double extra = row.per_page_ns - row.packed_ns;
     std::printf("%8d %12.1f %16.1f %18.1f %20.1f\n", pages, row.packed_ns, row.per_page_ns, extra, row.per_page_thp_ns);
     if (walks_from == 0 && extra >= phui::kWalk_ns) walks_from = pages;
   }
-  if (walks_from > 0) {
+  if (rows == 0) {
+    std::printf("(no P with both BM_LoadsPacked and BM_LoadsOnePerPage: run them together)\n");
+  } else if (walks_from > 0) {
     std::printf("from %d pages (%d MiB of 4 KiB pages) a page costs >= %.0f ns more than its line: the TLB no longer\n"
                 "holds them and each first touch walks the page tables\n",
                 walks_from, walks_from * 4 / 1024, phui::kWalk_ns);
