@@ -1,5 +1,5 @@
 // What one dependent load costs on this machine, by how many distinct 4 KiB pages the loads
-// spread over: the machine fact behind the World's per-vehicle cost at many vehicles
+// spread over: a machine fact behind the World's per-vehicle cost at many vehicles
 // (docs/performance.md §2, session 10).
 //
 // A World step touches ~115 cache lines on ~9 pages per vehicle (slot, snapshot, Bullet
