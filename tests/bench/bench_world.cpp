@@ -1,9 +1,9 @@
 // World benchmarks: real-time factor of one vehicle, cost per vehicle-step for 1…1000
 // hovering vehicles (1…4000 in the alternating BM_OursVsBare), next to bare Bullet stepping
 // of the same bodies (same compound shapes, same solver settings, same rotor forces, but no
-// ring model, sensors, stack or truth),
-// and heap allocations per step in steady state (global operator new, counted by a hook in
-// this binary only, + the system-heap blocks of Bullet's allocator, engine/bullet_heap.hpp).
+// ring model, sensors, stack or truth), and heap allocations per step in steady state
+// (global operator new, counted by a hook in this binary only, + the system-heap blocks of
+// Bullet's allocator, engine/bullet_heap.hpp).
 //
 //   build-<you>/bench_world                      # all, then the summary table
 //   build-<you>/bench_world --benchmark_filter=Single
