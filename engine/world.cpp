@@ -303,6 +303,9 @@ struct World::VehicleSlot {
   // something for the events pass after this step: a button change, or contact partners now
   // or in the step before (the workers' WorkerReport and the pass itself ask it)
   bool has_events() const { return buttons_changed != 0 || n_partners != 0 || n_partners_prev != 0; }
+  // its next pre-update may run ahead (WorldDef::pre_update_ahead): not in wind, whose
+  // turbulence state undo_ahead would not roll back
+  bool can_run_ahead() const { return !wind; }
   // the stack runs at the end of step `step` (ticks counted from first_step)
   bool control_tick_at(int64_t step) const { return (step - first_step) % steps_per_tick == 0; }
 };
@@ -359,8 +362,9 @@ void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
 
 void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step, bool ahead) {
   // (slot, in cache) => the objects it points to requested: plant and Bullet body (for
-  // PostUpdate its pose and velocities only, and its force accumulators when the next
-  // pre-update runs `ahead`); for PostUpdate (of step `step`) also the
+  // PostUpdate its pose and velocities only, and its force accumulators when this
+  // post-update runs pre-updates `ahead` and the vehicle's can); for PostUpdate (of step
+  // `step`) also the
   // heads of the ring sensor, mocap and estimator, the IMU and, when the step is one of
   // the vehicle's control ticks, the stack's state and the snapshot's measurement and
   // telemetry
@@ -370,7 +374,7 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
     // the rest of the body is Bullet's, and not read again this step, but for the force
     // accumulators when the next step's pre-update runs ahead (it writes them)
     s.plant->prefetch_body_state();
-    if (ahead) prefetch(&s.body->getTotalForce(), 2 * sizeof(btVector3));
+    if (ahead && s.can_run_ahead()) prefetch(&s.body->getTotalForce(), 2 * sizeof(btVector3));
   } else {
     prefetch(s.body, sizeof(btRigidBody));  // the Bullet step that follows reads all of it
   }
@@ -1549,7 +1553,7 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
       w.observer_(w.observer_ctx_, s.snap.id, s.snap);
       if (prof) prof->ns[static_cast<int>(WorldStage::Observer)] += ns_between(t0, Clock::now());
     }
-    if (w.ahead_now_ && !s.wind) {  // (a wind's turbulence state is not rolled back by undo_ahead)
+    if (w.ahead_now_ && s.can_run_ahead()) {
       w.pre_step_ahead(s, t);
       ++ahead;
     }
