@@ -14,6 +14,7 @@ Slow (lackey is ~100x slower than native, and every access passes through this s
 about a minute for 8 vehicles, a few for 24. Needs valgrind and nm (binutils).
 """
 import argparse
+import os
 import struct
 import subprocess
 import sys
@@ -41,14 +42,16 @@ def measure(binary, entry, vehicles, duration, skip):
     """(binary, World::step's address, vehicle count, seconds, steps to skip) =>
     (steps counted, mean pages per step, mean lines per step)."""
     marker = "I  %08x," % entry
-    cmd = ["valgrind", "--tool=lackey", "--trace-mem=yes", "--log-fd=9", binary, "stress", "-n", str(vehicles),
-           "--duration", str(duration), "--threads", "1", "--profile-every", "0", "--quiet"]
-    proc = subprocess.Popen(" ".join(cmd) + " 9>&1 1>/dev/null 2>/dev/null", shell=True, stdout=subprocess.PIPE,
-                            text=True, bufsize=1 << 20)
+    trace_r, trace_w = os.pipe()  # valgrind writes its log (the trace) here, not to stderr
+    cmd = ["valgrind", "--tool=lackey", "--trace-mem=yes", f"--log-fd={trace_w}", binary, "stress", "-n",
+           str(vehicles), "--duration", str(duration), "--threads", "1", "--profile-every", "0", "--quiet"]
+    proc = subprocess.Popen(cmd, pass_fds=(trace_w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(trace_w)
+    trace = os.fdopen(trace_r, "r", buffering=1 << 20)
     step = -1
     pages, lines = set(), set()
     counts = []
-    for line in proc.stdout:
+    for line in trace:
         if line[0] == "I":
             if line.startswith(marker):
                 if step >= skip:
@@ -64,6 +67,7 @@ def measure(binary, entry, vehicles, duration, skip):
         a = int(line[3:comma], 16)
         pages.add(a >> 12)
         lines.add(a >> 6)
+    trace.close()
     if proc.wait() != 0:
         sys.exit(f"pages_per_step: valgrind exited with {proc.returncode} for {vehicles} vehicles")
     if not counts:
