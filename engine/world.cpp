@@ -1737,6 +1737,36 @@ const VehicleDef& World::vehicle_def(VehicleId id) const {
   return s->def;
 }
 
+std::vector<MemoryRegion> World::vehicle_memory(VehicleId id) const {
+  std::vector<MemoryRegion> out;
+  const VehicleSlot* s = slot(id);
+  if (!s) return out;
+  auto add = [&](const char* name, const void* p, size_t bytes) {
+    if (p) out.push_back(MemoryRegion{name, reinterpret_cast<uintptr_t>(p), bytes});
+  };
+  const char* slot_begin = reinterpret_cast<const char*>(s);
+  const char* snap_begin = reinterpret_cast<const char*>(&s->snap);
+  add("slot.header", s, static_cast<size_t>(snap_begin - slot_begin));
+  add("snapshot", &s->snap, sizeof(s->snap));
+  add("definition", &s->def, sizeof(s->def));
+  add("plant", s->plant.get(), sizeof(VehiclePlant));
+  add("body", s->body, sizeof(btRigidBody));
+  add("broadphase_proxy", s->body->getBroadphaseHandle(), sizeof(btDbvtProxy));
+  if (s->stack) {
+    add("stack", s->stack.get(), sizeof(Stack));
+    const std::span<const std::byte> st = s->stack->state_memory();
+    add("stack.state", st.data(), st.size());
+  }
+  add("ring_model", s->ring_model.get(), sizeof(RingContactModel));
+  add("ring_sensor", s->ring_sensor.get(), sizeof(RingSensor));
+  add("mocap", s->mocap.get(), sizeof(MotionCapture));
+  add("imu", s->imu.get(), sizeof(Imu));
+  add("estimator", s->estimator.get(), sizeof(StateEstimator));
+  add("wind", s->wind.get(), sizeof(Wind));
+  std::sort(out.begin(), out.end(), [](const MemoryRegion& a, const MemoryRegion& b) { return a.address < b.address; });
+  return out;
+}
+
 std::optional<VehicleId> World::vehicle_by_name(std::string_view name) const {
   for (size_t i = 0; i < vehicles_.size(); ++i) {
     const VehicleSlot& s = *vehicles_[i];

@@ -49,6 +49,7 @@
 // Profiling: set_profiling(K) times every K-th step stage by stage (engine/world_profile.hpp);
 // wall-clock only, never part of state_hash() or any other output.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -103,6 +104,13 @@ struct TruthWrench {
     r << F_H_N, tau_B_Nm;
     return r;
   }
+};
+
+// One named block of the memory a vehicle's step uses (World::vehicle_memory).
+struct MemoryRegion {
+  std::string name;      // "slot.header", "snapshot", "estimator", ...
+  uintptr_t address = 0;
+  size_t bytes = 0;
 };
 
 struct VehicleSnapshot {
@@ -296,6 +304,11 @@ class World {
   void set_profiling(int sample_every);
   const WorldProfile& profile() const { return profile_; }
   int threads() const;  // the pool's size (WorldDef::threads)
+  // The blocks of a vehicle's state by address (its slot's header, snapshot and definition,
+  // plant, Bullet body and broadphase proxy, stack, ring model and sensor, mocap, IMU,
+  // estimator, wind): for tools that attribute memory traffic to objects
+  // (tools/pages_per_step.py --by-object). Addresses only; empty for an unknown id.
+  std::vector<MemoryRegion> vehicle_memory(VehicleId id) const;
 
  private:
   struct Impl;

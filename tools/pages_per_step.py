@@ -9,15 +9,23 @@ pages this machine's TLB holds); docs/performance.md §2, session 10, has both.
 
     tools/pages_per_step.py                      # build/phui, 8 and 24 vehicles
     tools/pages_per_step.py --vehicles 8 24 --duration 0.03 --skip 5
+    tools/pages_per_step.py --by-object 8        # one run: lines and pages per object
+
+--by-object N runs N vehicles once and attributes each access to the vehicle object it
+falls in (`phui stress --memory-map`, i.e. World::vehicle_memory): per object, the lines
+and pages it contributes per vehicle-step and which of its lines a step touches.
 
 Slow (lackey is ~100x slower than native, and every access passes through this script):
 about a minute for 8 vehicles, a few for 24. Needs valgrind and nm (binutils).
 """
 import argparse
+import bisect
+import collections
 import os
 import struct
 import subprocess
 import sys
+import tempfile
 
 VALGRIND_PIE_BASE = 0x108000  # where valgrind (amd64) loads a position-independent executable
 
@@ -38,42 +46,124 @@ def step_entry(binary):
     return addr + (VALGRIND_PIE_BASE if e_type == 3 else 0)  # ET_DYN: PIE
 
 
-def measure(binary, entry, vehicles, duration, skip):
-    """(binary, World::step's address, vehicle count, seconds, steps to skip) =>
-    (steps counted, mean pages per step, mean lines per step)."""
+def trace_steps(binary, entry, vehicles, duration, skip, extra_args=()):
+    """(binary, World::step's address, vehicle count, seconds, steps to skip, more phui
+    stress arguments) => for each counted step, the data addresses it accessed (a list)."""
     marker = "I  %08x," % entry
     trace_r, trace_w = os.pipe()  # valgrind writes its log (the trace) here, not to stderr
     cmd = ["valgrind", "--tool=lackey", "--trace-mem=yes", f"--log-fd={trace_w}", binary, "stress", "-n",
-           str(vehicles), "--duration", str(duration), "--threads", "1", "--profile-every", "0", "--quiet"]
+           str(vehicles), "--duration", str(duration), "--threads", "1", "--profile-every", "0", "--quiet",
+           *extra_args]
     proc = subprocess.Popen(cmd, pass_fds=(trace_w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     os.close(trace_w)
     trace = os.fdopen(trace_r, "r", buffering=1 << 20)
     step = -1
-    pages, lines = set(), set()
-    counts = []
+    addresses = []
     for line in trace:
         if line[0] == "I":
             if line.startswith(marker):
                 if step >= skip:
-                    counts.append((len(pages), len(lines)))
+                    yield addresses
                 step += 1
-                pages, lines = set(), set()
+                addresses = []
             continue
         if step < skip or len(line) < 4 or line[1] not in "LSM":
             continue
         comma = line.find(",", 3)
         if comma < 0:
             continue
-        a = int(line[3:comma], 16)
-        pages.add(a >> 12)
-        lines.add(a >> 6)
+        addresses.append(int(line[3:comma], 16))
     trace.close()
     if proc.wait() != 0:
         sys.exit(f"pages_per_step: valgrind exited with {proc.returncode} for {vehicles} vehicles")
+
+
+def measure(binary, entry, vehicles, duration, skip):
+    """(binary, World::step's address, vehicle count, seconds, steps to skip) =>
+    (steps counted, mean pages per step, mean lines per step)."""
+    counts = []
+    for addresses in trace_steps(binary, entry, vehicles, duration, skip):
+        counts.append((len({a >> 12 for a in addresses}), len({a >> 6 for a in addresses})))
     if not counts:
         sys.exit(f"pages_per_step: no complete step after skipping {skip} ({vehicles} vehicles, {duration} s)")
     n = len(counts)
     return n, sum(c[0] for c in counts) / n, sum(c[1] for c in counts) / n
+
+
+def read_memory_map(path):
+    """(phui stress --memory-map file) => [(address, bytes, object, vehicle)] by address."""
+    regions = []
+    with open(path) as f:
+        for line in f:
+            if line.startswith("#") or not line.strip():
+                continue
+            vehicle, name, address, size = line.split()
+            regions.append((int(address, 16), int(size), name, int(vehicle)))
+    regions.sort()
+    return regions
+
+
+def by_object(binary, entry, vehicles, duration, skip):
+    """(binary, World::step's address, vehicle count, seconds, steps to skip) => prints,
+    per vehicle object, the lines and pages it adds per vehicle-step and its hot lines."""
+    with tempfile.TemporaryDirectory() as tmp:
+        map_path = os.path.join(tmp, "memory-map.txt")
+        regions = None
+        steps = 0
+        lines_of = collections.Counter()  # object => lines touched, summed over steps
+        pages_of = collections.Counter()  # object => (vehicle, page) pairs, summed over steps
+        vehicle_pages = other_pages = 0
+        touched = collections.defaultdict(collections.Counter)  # object => line offset => steps
+        for addresses in trace_steps(binary, entry, vehicles, duration, skip, ("--memory-map", map_path)):
+            if regions is None:  # written before the first step
+                regions = read_memory_map(map_path)
+                starts = [r[0] for r in regions]
+            step_lines, step_pages = collections.defaultdict(set), collections.defaultdict(set)
+            in_vehicles, elsewhere = set(), set()
+            for a in addresses:
+                i = bisect.bisect_right(starts, a) - 1
+                if i >= 0 and a < regions[i][0] + regions[i][1]:
+                    start, _, name, v = regions[i]
+                    step_lines[name].add((v, (a - start) >> 6))
+                    step_pages[name].add((v, a >> 12))
+                    in_vehicles.add(a >> 12)
+                else:
+                    elsewhere.add(a >> 12)
+            steps += 1
+            for name, ls in step_lines.items():
+                lines_of[name] += len(ls)
+                for offset in {o for _, o in ls}:
+                    touched[name][offset] += 1
+            for name, ps in step_pages.items():
+                pages_of[name] += len(ps)
+            vehicle_pages += len(in_vehicles)
+            other_pages += len(elsewhere - in_vehicles)
+    if not steps:
+        sys.exit(f"pages_per_step: no complete step after skipping {skip} ({vehicles} vehicles, {duration} s)")
+    per = steps * vehicles
+    print(f"{vehicles} vehicles, {steps} steps: the vehicles' objects {vehicle_pages / per:.2f} pages and "
+          f"{sum(lines_of.values()) / per:.1f} lines per vehicle-step; {other_pages / steps:.0f} other pages per step")
+    print(f"{'object':18s} {'lines':>6s} {'pages':>6s}  lines touched in at least half of the steps (offset/64 B)")
+    sizes = {r[2]: r[1] for r in regions}
+    for name in sorted(lines_of, key=lambda k: -lines_of[k]):
+        hot = sorted(o for o, c in touched[name].items() if c >= steps / 2)
+        print(f"{name:18s} {lines_of[name] / per:6.1f} {pages_of[name] / per:6.2f}  "
+              f"{compress(hot)} of {(sizes[name] + 63) // 64}")
+
+
+def compress(offsets):
+    """[0, 1, 2, 5, 7, 8] => '0-2 5 7-8'."""
+    out, run = [], []
+    for o in offsets:
+        if run and o == run[-1] + 1:
+            run.append(o)
+            continue
+        if run:
+            out.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
+        run = [o]
+    if run:
+        out.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
+    return " ".join(out) if out else "-"
 
 
 def main():
@@ -82,11 +172,17 @@ def main():
     ap.add_argument("--vehicles", type=int, nargs=2, default=[8, 24], metavar=("N1", "N2"))
     ap.add_argument("--duration", type=float, default=0.03, help="simulated seconds per run")
     ap.add_argument("--skip", type=int, default=5, help="first steps not counted")
+    ap.add_argument("--by-object", type=int, metavar="N", help="one run of N vehicles, attributed to objects")
     args = ap.parse_args()
+    entry = step_entry(args.phui)
+    if args.by_object is not None:
+        if args.by_object < 1:
+            sys.exit("pages_per_step: --by-object: need at least 1 vehicle")
+        by_object(args.phui, entry, args.by_object, args.duration, args.skip)
+        return
     n1, n2 = args.vehicles
     if not 0 < n1 < n2:
         sys.exit("pages_per_step: --vehicles: need 0 < N1 < N2")
-    entry = step_entry(args.phui)
     rows = []
     for n in (n1, n2):
         steps, p, l = measure(args.phui, entry, n, args.duration, args.skip)

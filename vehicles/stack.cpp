@@ -344,6 +344,9 @@ bool Stack::armed() const { return impl_->armed; }
 const VehicleParams& Stack::params() const { return impl_->model->params; }
 const std::shared_ptr<const VehicleModel>& Stack::model() const { return impl_->model; }
 const StackTelemetry& Stack::telemetry() const { return *impl_->telemetry; }
+std::span<const std::byte> Stack::state_memory() const {
+  return {reinterpret_cast<const std::byte*>(impl_.get()), sizeof(Impl)};
+}
 
 void Stack::set_telemetry_storage(StackTelemetry* out) {
   StackTelemetry* to = out ? out : &impl_->own_telemetry;

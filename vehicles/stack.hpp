@@ -5,8 +5,10 @@
 // threads; allocation-free in step(). Not thread-safe: one Stack per vehicle, stepped
 // by one thread at a time.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <span>
 
 #include "vehicles/command.hpp"
 #include "vehicles/measurement.hpp"
@@ -78,6 +80,10 @@ class Stack {
   // (the ~4 kB that step() reads and writes). Never changes a result.
   void prefetch() const;
   const Command& command() const;
+
+  // Where the stack's state lives (its private part, one block): for tools that attribute
+  // memory traffic to objects (World::vehicle_memory). Addresses only; read nothing there.
+  std::span<const std::byte> state_memory() const;
 
  private:
   struct Impl;

@@ -4,12 +4,15 @@
 // heap allocation from the first step of the loop to the last — the World reserves what
 // its passes need when objects are added, not lazily in a step — and the run really had
 // contacts and button presses (else the contact paths would not have been exercised); the
-// telemetry hash is the same on both thread counts.
+// telemetry hash is the same on both thread counts. --memory-map writes a parseable map of
+// every vehicle's objects (for tools/pages_per_step.py --by-object).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -50,6 +53,37 @@ TEST(StressCli, CrowdedWorldStepsWithoutAHeapAllocationOnOneAndTwoThreads) {
       EXPECT_EQ(s["telemetry_hash"].get<std::string>(), hash);
     }
   }
+}
+
+TEST(StressCli, MemoryMapListsTheObjectsOfEveryVehicle) {
+  const fs::path map = fs::temp_directory_path() / ("phui_stress_map_" + std::to_string(::getpid()) + ".txt");
+  const Cmd c = run_phui("stress -n 3 --duration 0.01 --quiet --memory-map \"" + map.string() + "\"");
+  EXPECT_EQ(c.exit_status, 0) << c.out;
+  std::ifstream f(map);
+  std::string line;
+  ASSERT_TRUE(std::getline(f, line));
+  EXPECT_EQ(line, "# vehicle object address bytes");
+  std::map<int, int> objects;  // vehicle => objects listed
+  int estimators = 0;
+  while (std::getline(f, line)) {
+    std::istringstream in(line);
+    int vehicle = -1;
+    std::string name, address;
+    long long bytes = -1;
+    ASSERT_TRUE(in >> vehicle >> name >> address >> bytes) << line;
+    EXPECT_EQ(address.rfind("0x", 0), 0u) << line;
+    EXPECT_GT(bytes, 0) << line;
+    ++objects[vehicle];
+    if (name == "estimator") ++estimators;
+  }
+  fs::remove(map);
+  EXPECT_EQ(objects.size(), 3u);
+  EXPECT_EQ(estimators, 3);
+  for (const auto& [vehicle, n] : objects) EXPECT_GE(n, 10) << "vehicle " << vehicle;
+
+  const Cmd bad = run_phui("stress -n 1 --duration 0.01 --quiet --memory-map /nonexistent-dir/map.txt");
+  EXPECT_EQ(bad.exit_status, 2);
+  EXPECT_NE(bad.out.find("--memory-map /nonexistent-dir/map.txt: cannot write"), std::string::npos) << bad.out;
 }
 
 }  // namespace

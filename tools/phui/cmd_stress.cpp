@@ -26,6 +26,7 @@
 #include "engine/bullet_heap.hpp"
 #include "engine/scenario.hpp"
 #include "engine/stress_world.hpp"
+#include "engine/world.hpp"
 #include "tools/phui/alloc_counter.hpp"
 #include "tools/phui/cli_command.hpp"
 #include "tools/phui/parallel_min_option.hpp"
@@ -114,12 +115,29 @@ void print_summary(const StressSummary& s) {
               static_cast<unsigned long long>(s.world_hash));
 }
 
+// (world) => FILE with one line per block of each vehicle's memory, "index object
+// 0xaddress bytes" (World::vehicle_memory), after a header line; "" or what failed
+std::string write_memory_map(const World& w, const std::string& path) {
+  std::ofstream f(path);
+  f << "# vehicle object address bytes\n";
+  for (const VehicleId id : w.vehicle_ids()) {
+    for (const MemoryRegion& r : w.vehicle_memory(id)) {
+      char line[160];
+      std::snprintf(line, sizeof line, "%d %s 0x%llx %zu\n", id.index, r.name.c_str(),
+                    static_cast<unsigned long long>(r.address), r.bytes);
+      f << line;
+    }
+  }
+  f.flush();
+  return f ? "" : "cannot write";
+}
+
 int run(int argc, char** argv) {
   CLI::App app{"Stress test: N ring-equipped vehicles (hover, circle, crossing) and M avatars pushing them at random, "
                "headless; prints speed, time per stage, memory, contacts and stack failures.",
                "phui stress"};
   StressConfig c;
-  std::string scenario_path, out_path, dump_path;
+  std::string scenario_path, out_path, dump_path, memory_map_path;
   bool quiet = false;
   app.add_option("--vehicles,-n", c.vehicles, "number of vehicles")->capture_default_str();
   app.add_option("--avatars,-m", c.avatars, "number of avatars pushing them")->capture_default_str();
@@ -136,6 +154,9 @@ int run(int argc, char** argv) {
   app.add_option("--spacing", c.spacing_m, "grid cell [m]")->capture_default_str();
   app.add_option("--profile-every", c.profile_every, "time 1 step in K stage by stage (0: off)")->capture_default_str();
   app.add_option("--dump-scenario", dump_path, "write the generated world as a scenario file (phui run can run it)");
+  app.add_option("--memory-map", memory_map_path,
+                 "write where each vehicle's objects are (vehicle, object, address, bytes; for "
+                 "tools/pages_per_step.py --by-object)");
   app.add_flag("--quiet", quiet, "no progress");
   try {
     app.parse(argc, argv);
@@ -192,6 +213,12 @@ int run(int argc, char** argv) {
   if (!runner) {
     std::fprintf(stderr, "%s\n", runner.error().c_str());
     return 2;
+  }
+  if (!memory_map_path.empty()) {
+    if (std::string e = write_memory_map(runner.value()->world(), memory_map_path); !e.empty()) {
+      std::fprintf(stderr, "--memory-map %s: %s\n", memory_map_path.c_str(), e.c_str());
+      return 2;
+    }
   }
   ProgressLine progress(!quiet, "%6.2f");
   const StressSummary& s = runner.value()->run([&](const StressProgress& p) {
