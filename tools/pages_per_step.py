@@ -5,7 +5,8 @@ Runs `phui stress` under valgrind's lackey (every data access traced), splits th
 into steps at the first instruction of phui::World::step, and counts the distinct data
 pages and 64-byte lines of each step. Two vehicle counts give the per-vehicle share as
 their difference. The machine side of the same question is `build/bench_memory` (how many
-pages this machine's TLB holds); docs/performance.md §2, session 10, has both.
+pages this machine's TLB holds); docs/performance.md §2, session 10, has both, and
+session 11 the by-object table (and why the lines, not the pages, are what costs).
 
     tools/pages_per_step.py                      # build/phui, 8 and 24 vehicles
     tools/pages_per_step.py --vehicles 8 24 --duration 0.03 --skip 5

@@ -13,7 +13,9 @@
 //                         a host maps its guests' memory in 4 KiB pages, this changes nothing)
 // All have the same lines in the caches; only the number of pages differs. The summary
 // prints the extra cost per page and the first P where it is a page-table walk (≥ 10 ns):
-// the TLB's reach.
+// the TLB's reach. (Session 11 cut a third of the World's pages per vehicle-step and the
+// time did not change: the page walks measured here are real, but they are not what limits
+// the World; its cost follows the lines it touches. docs/performance.md §2, session 11.)
 //   build/bench_memory
 #include <benchmark/benchmark.h>
 
