@@ -11,6 +11,9 @@
 //   BM_LoadsPacked/P      the same number of lines packed contiguously (P / 64 pages)
 //   BM_LoadsOnePerPageTHP/P  as OnePerPage, in memory madvised for 2 MiB huge pages (where
 //                         a host maps its guests' memory in 4 KiB pages, this changes nothing)
+//   BM_LoadsPacked/P for P up to 1M lines (64 MiB) as well: where the last-level cache ends
+//                         (session 12: on this VM between 4 and 8 MiB, around the ~7.4 MB a
+//                         World step touches at 1000 vehicles)
 // All have the same lines in the caches; only the number of pages differs. The summary
 // prints the extra cost per page and the first P where it is a page-table walk (≥ 10 ns):
 // the TLB's reach. (Session 11 cut a third of the World's pages per vehicle-step and the
@@ -155,6 +158,9 @@ BENCHMARK(BM_LoadsPacked) PHUI_PAGE_ARGS;
 BENCHMARK(BM_LoadsOnePerPage) PHUI_PAGE_ARGS;
 BENCHMARK(BM_LoadsOnePerPageTHP) PHUI_PAGE_ARGS;
 #undef PHUI_PAGE_ARGS
+// packed only, beyond the L2 (one line per page would need P × 4 KiB): 4–64 MiB, where the
+// last-level cache ends (the World's step touches ~7.4 MB at 1000 vehicles)
+BENCHMARK(BM_LoadsPacked)->RangeMultiplier(2)->Range(65536, 1048576)->MinTime(0.2);
 
 }  // namespace
 }  // namespace phui
@@ -166,6 +172,17 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
   if (phui::table().empty()) return 0;
+  std::printf("\nOne dependent load, P lines packed in a random cycle, by working set (where the caches end)\n");
+  std::printf("%12s %10s %12s\n", "working set", "P", "packed ns");
+  for (const auto& [lines, row] : phui::table()) {
+    if (row.packed_ns <= 0.0) continue;
+    const double kib = lines * 64.0 / 1024.0;
+    if (kib < 1024.0) {
+      std::printf("%8.0f KiB %10d %12.1f\n", kib, lines, row.packed_ns);
+    } else {
+      std::printf("%8.0f MiB %10d %12.1f\n", kib / 1024.0, lines, row.packed_ns);
+    }
+  }
   std::printf("\nOne dependent load, P lines in a random cycle: packed (P/64 pages) vs one line per 4 KiB page\n");
   std::printf("%8s %12s %16s %18s %20s\n", "P", "packed ns", "one/page ns", "extra per page ns", "one/page, THP ns");
   int walks_from = 0, rows = 0;
