@@ -1,5 +1,6 @@
 #include "engine/stress_world.hpp"
 
+#include "engine/bare_bullet_world.hpp"
 #include "engine/scenario_world.hpp"
 
 #include <malloc.h>
@@ -11,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <stdexcept>
 
 #include <btBulletDynamicsCommon.h>
 
@@ -548,6 +550,54 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
   return s;
 }
 
+const BareComparison& StressRunner::compare_bare(int rounds) {
+  BareComparison& c = summary_.vs_bare;
+  c = BareComparison{};
+  if (rounds < 1 || rounds > 1000) throw std::invalid_argument("compare_bare: rounds must be in [1, 1000] (got " + std::to_string(rounds) + ")");
+  std::vector<VehicleDef> defs;
+  defs.reserve(ids_.size());
+  for (const VehicleId id : ids_) defs.push_back(world_->vehicle_def(id));
+  BareBulletWorld bare(world_->def(), defs);
+  const int n = static_cast<int>(defs.size());
+  const int round_steps = std::max(100, 50000 / std::max(n, 1));
+  for (int k = 0; k < round_steps; ++k) bare.step();  // its first steps set up pairs and pools
+  world_->set_profiling(0);
+  std::vector<double> ratios;
+  ratios.reserve(static_cast<size_t>(rounds));
+  double cpu_ours = 0.0, cpu_bare = 0.0;
+  for (int r = 0; r < rounds; ++r) {
+    world_->step();
+    after_step();
+    double c0 = process_cpu_s();
+    for (int k = 0; k < round_steps; ++k) {
+      world_->step();
+      after_step();
+    }
+    const double ours = process_cpu_s() - c0;
+    bare.step();
+    c0 = process_cpu_s();
+    for (int k = 0; k < round_steps; ++k) bare.step();
+    const double b = process_cpu_s() - c0;
+    cpu_ours += ours;
+    cpu_bare += b;
+    if (b > 0.0) ratios.push_back(ours / b);
+  }
+  world_->set_profiling(config_.profile_every);
+  const double vsteps = static_cast<double>(rounds) * round_steps * std::max(n, 1);
+  c.rounds = rounds;
+  c.steps_per_round = round_steps;
+  c.ours_cpu_us_per_vehicle_step = 1e6 * cpu_ours / vsteps;
+  c.bare_cpu_us_per_vehicle_step = 1e6 * cpu_bare / vsteps;
+  if (!ratios.empty()) {
+    std::sort(ratios.begin(), ratios.end());
+    c.ratio_median = ratios[ratios.size() / 2];
+    c.ratio_min = ratios.front();
+    c.ratio_max = ratios.back();
+  }
+  c.bare_mean_height_m = bare.mean_height_m();
+  return c;
+}
+
 nlohmann::json StressSummary::to_json() const {
   using json = nlohmann::json;
   json stages = json::object();
@@ -576,7 +626,7 @@ nlohmann::json StressSummary::to_json() const {
                      {"tilt_limited_ticks", f.tilt_limited},
                      {"pose_invalid_ticks", f.pose_invalid}});
   }
-  return json{
+  json j{
       {"config",
        {{"vehicles", vehicles},
         {"avatars", avatars},
@@ -619,6 +669,17 @@ nlohmann::json StressSummary::to_json() const {
       {"failures", fails},
       {"telemetry_hash", hex64(telemetry_hash)},
       {"world_hash", hex64(world_hash)}};
+  if (vs_bare.rounds > 0) {
+    j["vs_bare"] = {{"rounds", vs_bare.rounds},
+                    {"steps_per_round", vs_bare.steps_per_round},
+                    {"ours_cpu_us_per_vehicle_step", vs_bare.ours_cpu_us_per_vehicle_step},
+                    {"bare_cpu_us_per_vehicle_step", vs_bare.bare_cpu_us_per_vehicle_step},
+                    {"ratio_median", vs_bare.ratio_median},
+                    {"ratio_min", vs_bare.ratio_min},
+                    {"ratio_max", vs_bare.ratio_max},
+                    {"bare_mean_height_m", vs_bare.bare_mean_height_m}};
+  }
+  return j;
 }
 
 }  // namespace phui

@@ -4,7 +4,8 @@
 //                         grid, M avatars with seeded random scripts
 //   StressRunner:         (Scenario, threads, profiling) => World stepped to the end →
 //                         StressSummary (speed, time per stage, memory, contacts, button
-//                         presses, stack failures, telemetry hash)
+//                         presses, stack failures, telemetry hash); then, if asked, the
+//                         cost per vehicle-step against bare Bullet (compare_bare)
 //
 // Layout (cell spacing s = spacing_m, grid ⌈√N⌉ columns, all at altitude_m): vehicle i
 // takes role i mod 4 —
@@ -95,6 +96,17 @@ struct VehicleFailure {
   double first_t_s = 0.0;       // first tick with any of the above
 };
 
+// Ours against bare Bullet stepping the same bodies (StressRunner::compare_bare).
+struct BareComparison {
+  int rounds = 0;                        // 0: not measured
+  int steps_per_round = 0;               // per side
+  double ours_cpu_us_per_vehicle_step = 0.0;  // process CPU time over all rounds
+  double bare_cpu_us_per_vehicle_step = 0.0;
+  double ratio_median = 0.0;             // of the rounds' ours / bare
+  double ratio_min = 0.0, ratio_max = 0.0;
+  double bare_mean_height_m = 0.0;       // after the rounds (the bare bodies hover)
+};
+
 struct StressSummary {
   // what ran
   int vehicles = 0, avatars = 0, threads = 1;
@@ -141,6 +153,8 @@ struct StressSummary {
                                         // fallback, mixer saturation), in slot order
   uint64_t telemetry_hash = 0;
   uint64_t world_hash = 0;              // World::state_hash() at the end
+  // after the run, if asked (wall-clock: not deterministic)
+  BareComparison vs_bare;
 
   nlohmann::json to_json() const;
 };
@@ -163,6 +177,17 @@ class StressRunner {
   // Steps to the scenario's duration, calling `progress` every progress_interval_s of sim
   // time (may be empty), and returns the summary.
   const StressSummary& run(const std::function<void(const StressProgress&)>& progress = {});
+
+  // After run(): the cost per vehicle-step of this world against bare Bullet stepping the
+  // same bodies (BareBulletWorld: the vehicles' defs, the world's ground, solver and step;
+  // hover rotor forces; no ring model, sensors, estimator, stack or avatars). `rounds`
+  // (1..1000) rounds in turn, each side max(100, 50 000 / N) steps after one untimed step
+  // (which brings its memory back into the caches); the ratio is the median of the
+  // rounds' ratios, so a change in the machine's speed hits both sides of a round. The
+  // world steps on past its duration with profiling off and the runner's telemetry rows
+  // still read (its cost is the stress world's), the summary's other fields stay as run()
+  // wrote them. Process CPU time: with threads > 1 ours is the sum over the threads.
+  const BareComparison& compare_bare(int rounds);
 
   const World& world() const { return *world_; }
 

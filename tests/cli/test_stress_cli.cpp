@@ -5,7 +5,9 @@
 // its passes need when objects are added, not lazily in a step — and the run really had
 // contacts and button presses (else the contact paths would not have been exercised); the
 // telemetry hash is the same on both thread counts. --memory-map writes a parseable map of
-// every vehicle's objects (for tools/pages_per_step.py --by-object).
+// every vehicle's objects (for tools/pages_per_step.py --by-object). --compare-bare adds
+// rounds against bare Bullet stepping the same bodies after the run, without changing what
+// the run reported.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -84,6 +86,45 @@ TEST(StressCli, MemoryMapListsTheObjectsOfEveryVehicle) {
   const Cmd bad = run_phui("stress -n 1 --duration 0.01 --quiet --memory-map /nonexistent-dir/map.txt");
   EXPECT_EQ(bad.exit_status, 2);
   EXPECT_NE(bad.out.find("--memory-map /nonexistent-dir/map.txt: cannot write"), std::string::npos) << bad.out;
+}
+
+TEST(StressCli, CompareBareMeasuresTheSameBodiesAfterTheRunWithoutChangingIt) {
+  const std::string base = fs::temp_directory_path() / ("phui_stress_bare_" + std::to_string(::getpid()));
+  auto summary = [&](const std::string& extra, const std::string& tag, std::string* text) {
+    const std::string out = base + tag + ".json";
+    const Cmd c = run_phui("stress -n 4 --duration 0.3 --seed 2 --quiet " + extra + " --out \"" + out + "\"");
+    EXPECT_EQ(c.exit_status, 0) << c.out;
+    if (text) *text = c.out;
+    std::ifstream f(out);
+    json j = json::parse(f, nullptr, false);
+    fs::remove(out);
+    return j;
+  };
+  std::string text;
+  const json plain = summary("", "_plain", nullptr);
+  const json with = summary("--compare-bare 3", "_bare", &text);
+  ASSERT_TRUE(plain.is_object() && with.is_object());
+  EXPECT_FALSE(plain.contains("vs_bare"));
+  ASSERT_TRUE(with.contains("vs_bare")) << with.dump(1);
+  // the run itself is the same: the comparison steps the world only after its summary
+  EXPECT_EQ(with["telemetry_hash"], plain["telemetry_hash"]);
+  EXPECT_EQ(with["world_hash"], plain["world_hash"]);
+  EXPECT_EQ(with["steps"], plain["steps"]);
+  const json& b = with["vs_bare"];
+  EXPECT_EQ(b["rounds"].get<int>(), 3);
+  EXPECT_EQ(b["steps_per_round"].get<int>(), 50000 / 4);  // max(100, 50 000 / N) per side
+  EXPECT_GT(b["ours_cpu_us_per_vehicle_step"].get<double>(), 0.0);
+  EXPECT_GT(b["bare_cpu_us_per_vehicle_step"].get<double>(), 0.0);
+  EXPECT_LE(b["ratio_min"].get<double>(), b["ratio_median"].get<double>());
+  EXPECT_LE(b["ratio_median"].get<double>(), b["ratio_max"].get<double>());
+  // the bare bodies are the stress world's vehicles at hover thrust: after 3 × 12 501 steps
+  // (37.5 s) they still hold the grid's altitude (1.5 m) — the same bodies, really hovering
+  EXPECT_NEAR(b["bare_mean_height_m"].get<double>(), 1.5, 0.02);
+  EXPECT_NE(text.find("vs bare Bullet (the same bodies hovering; 3 rounds of 12500 steps"), std::string::npos) << text;
+
+  const Cmd bad = run_phui("stress -n 1 --duration 0.01 --quiet --compare-bare 1001");
+  EXPECT_EQ(bad.exit_status, 2);
+  EXPECT_NE(bad.out.find("--compare-bare: must be in [0, 1000] rounds (got 1001)"), std::string::npos) << bad.out;
 }
 
 }  // namespace

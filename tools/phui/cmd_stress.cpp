@@ -7,6 +7,7 @@
 //   phui stress --vehicles 1000 --threads 2 --duration 10 --out stress.json
 //   phui stress --vehicles 100 --avatars 20 --seed 7
 //   phui stress --scenario configs/scenarios/multi-uav.json --vehicles 50 --dump-scenario s.json
+//   phui stress --vehicles 1000 --duration 1 --compare-bare 11   # + ours vs bare Bullet
 //
 // The world is engine/stress_world.hpp's (grid of hovering, circling and crossing vehicles,
 // avatars pushing at random). Heap allocations are counted by the phui binary's operator
@@ -115,6 +116,15 @@ void print_summary(const StressSummary& s) {
               static_cast<unsigned long long>(s.world_hash));
 }
 
+void print_bare_comparison(const BareComparison& b, int threads) {
+  std::printf("  vs bare Bullet (the same bodies hovering; %d rounds of %d steps in turn, process CPU%s):\n"
+              "    ours %.3f us, bare %.3f us per vehicle-step: ratio %.2f (median of the rounds; %.2f-%.2f)"
+              "; bare bodies at %.2f m mean height\n",
+              b.rounds, b.steps_per_round, threads > 1 ? ", ours summed over its threads" : "",
+              b.ours_cpu_us_per_vehicle_step, b.bare_cpu_us_per_vehicle_step, b.ratio_median, b.ratio_min,
+              b.ratio_max, b.bare_mean_height_m);
+}
+
 // (world) => FILE with one line per block of each vehicle's memory, "index object
 // 0xaddress bytes" (World::vehicle_memory), after a header line; "" or what failed
 std::string write_memory_map(const World& w, const std::string& path) {
@@ -139,6 +149,7 @@ int run(int argc, char** argv) {
   StressConfig c;
   std::string scenario_path, out_path, dump_path, memory_map_path;
   bool quiet = false;
+  int bare_rounds = 0;
   app.add_option("--vehicles,-n", c.vehicles, "number of vehicles")->capture_default_str();
   app.add_option("--avatars,-m", c.avatars, "number of avatars pushing them")->capture_default_str();
   app.add_option("--duration", c.duration_s, "simulated seconds")->capture_default_str();
@@ -157,6 +168,10 @@ int run(int argc, char** argv) {
   app.add_option("--memory-map", memory_map_path,
                  "write where each vehicle's objects are (vehicle, object, address, bytes; for "
                  "tools/pages_per_step.py --by-object)");
+  app.add_option("--compare-bare", bare_rounds,
+                 "after the run, ROUNDS rounds of this world and bare Bullet stepping the same bodies in turn "
+                 "(1-1000; 0: off): cost per vehicle-step and their ratio")
+      ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress");
   try {
     app.parse(argc, argv);
@@ -170,6 +185,10 @@ int run(int argc, char** argv) {
     }
     c.physics_dt_s = 1.0 / c.physics_dt_s;
     c.physics_dt_given = true;
+  }
+  if (bare_rounds < 0 || bare_rounds > 1000) {
+    std::fprintf(stderr, "--compare-bare: must be in [0, 1000] rounds (got %d)\n", bare_rounds);
+    return 2;
   }
   c.seed_given = scenario_path.empty() || *seed_opt;
   c.progress_interval_s = std::max(0.05, c.duration_s / 200.0);
@@ -225,6 +244,10 @@ int run(int argc, char** argv) {
     progress.update(p.t_s, p.duration_s, p.wall_s);
   });
   print_summary(s);
+  if (bare_rounds > 0) {
+    if (!quiet) std::fprintf(stderr, "comparing with bare Bullet (%d rounds)...\n", bare_rounds);
+    print_bare_comparison(runner.value()->compare_bare(bare_rounds), s.threads);
+  }
   if (!out_path.empty()) {
     std::ofstream f(out_path);
     f << s.to_json().dump(1) << "\n";
