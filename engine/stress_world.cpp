@@ -553,7 +553,9 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
 const BareComparison& StressRunner::compare_bare(int rounds) {
   BareComparison& c = summary_.vs_bare;
   c = BareComparison{};
-  if (rounds < 1 || rounds > 1000) throw std::invalid_argument("compare_bare: rounds must be in [1, 1000] (got " + std::to_string(rounds) + ")");
+  if (rounds < 1 || rounds > 1000) {
+    throw std::invalid_argument("compare_bare: rounds must be in [1, 1000] (got " + std::to_string(rounds) + ")");
+  }
   std::vector<VehicleDef> defs;
   defs.reserve(ids_.size());
   for (const VehicleId id : ids_) defs.push_back(world_->vehicle_def(id));
