@@ -127,6 +127,13 @@ StateEstimator::StateEstimator(const StateEstimatorParams& params) : params_(par
   if (const std::string err = validate_state_estimator_params(params_); !err.empty()) {
     throw std::invalid_argument(err);
   }
+  hot_.gravity_mps2 = params_.gravity_mps2;
+  hot_.imu_timeout_s = params_.imu_timeout_s;
+  hot_.max_pose_delay_s = params_.max_pose_delay_s;
+  hot_.max_extrapolation_s = params_.max_extrapolation_s;
+  hot_.pose_timeout_s = params_.pose_timeout_s;
+  hot_.mode = params_.mode;
+  hot_.lowpass = params_.omega_lowpass_Hz > 0.0 || params_.accel_lowpass_Hz > 0.0;
 }
 
 void StateEstimator::reset() {
@@ -137,7 +144,7 @@ void StateEstimator::reset() {
 // ---- propagation --------------------------------------------------------------------
 
 bool StateEstimator::interval_uses_imu(const Input& a, const Input& b, double span_s) const {
-  return a.valid && b.valid && span_s <= params_.imu_timeout_s;
+  return a.valid && b.valid && span_s <= hot_.imu_timeout_s;
 }
 
 // (dt, inputs at both ends, biases of the core) => (p, v, R) advanced by dt.
@@ -150,7 +157,7 @@ void StateEstimator::propagate_mean(double dt, const Input& a, const Input& b, b
     p += v * dt;
     return;
   }
-  const Vec3 g_W = params_.gravity_mps2 * Vec3::UnitZ();
+  const Vec3 g_W = hot_.gravity_mps2 * Vec3::UnitZ();
   const Vec3 w = 0.5 * (a.gyro_B + b.gyro_B) - core_.b_g;
   const Mat3 dR = so3_exp(w * dt);
   const Mat3 R_b = R * dR;
@@ -287,7 +294,7 @@ void StateEstimator::advance_core_to(double t_s) {
     u.valid = core_.u.valid;
     predict_core(t_s, u, interval_uses_imu(core_.u, b, span));
   } else {
-    const bool fresh = have_imu_ && core_.u.valid && (t_s - last_imu_.t_s) <= params_.imu_timeout_s;
+    const bool fresh = have_imu_ && core_.u.valid && (t_s - last_imu_.t_s) <= hot_.imu_timeout_s;
     predict_core(t_s, core_.u, fresh);
   }
 }
@@ -361,7 +368,7 @@ void StateEstimator::keep_mean_after(int i) {
 // only while one is on; it starts from the sample after it was switched on).
 void StateEstimator::filter_outputs(const ImuSample& s, double dt) {
   const Vec3 omega = s.gyro_B_radps - core_.b_g;
-  const Vec3 accel = out_.R * (s.accel_B_mps2 - core_.b_a) - params_.gravity_mps2 * Vec3::UnitZ();
+  const Vec3 accel = out_.R * (s.accel_B_mps2 - core_.b_a) - hot_.gravity_mps2 * Vec3::UnitZ();
   if (!lp_started_) {
     omega_lp_ = omega;
     accel_lp_ = accel;
@@ -376,7 +383,7 @@ void StateEstimator::filter_outputs(const ImuSample& s, double dt) {
 
 void StateEstimator::prefetch_state() const {
   prefetch_range(this, &core_.p);
-  if (params_.mode == EstimatorMode::PassThrough) prefetch_object(&truth_);
+  if (hot_.mode == EstimatorMode::PassThrough) prefetch_object(&truth_);
 }
 
 void StateEstimator::prefetch_buffer() const {
@@ -385,13 +392,13 @@ void StateEstimator::prefetch_buffer() const {
 }
 
 void StateEstimator::prefetch_update() const {
-  prefetch_range(&core_.p, &core_ + 1);
+  prefetch_range(&core_.p, &params_ + 1);  // the core, then the parameters a pose reads
   for (int i = 1; i < buf_size_; ++i) prefetch_object(&buf(i));
   for (int i = std::max(0, buf_size_ - kEstimatorMeanCache); i < buf_size_; ++i) prefetch_object(&mean_after(i));
 }
 
 void StateEstimator::on_imu(const ImuSample& s) {
-  if (params_.mode == EstimatorMode::PassThrough) return;
+  if (hot_.mode == EstimatorMode::PassThrough) return;
   if (!std::isfinite(s.t_s) || !plausible(s.gyro_B_radps) || !plausible(s.accel_B_mps2) ||
       (have_imu_ && !(s.t_s > last_imu_.t_s))) {
     ++stats_.imu_rejected;
@@ -425,7 +432,7 @@ void StateEstimator::on_imu(const ImuSample& s) {
   if (!initialized_) return;
 
   // the core never lags more than max_pose_delay_s behind the newest IMU sample
-  while (buf_size_ > 1 && buf(0).t_s < s.t_s - params_.max_pose_delay_s) consume_front();
+  while (buf_size_ > 1 && buf(0).t_s < s.t_s - hot_.max_pose_delay_s) consume_front();
 
   // output: one more interval (identical to what recompute_output() would do; out_ is
   // never behind the core, see advance_core_to/recompute_output)
@@ -435,11 +442,11 @@ void StateEstimator::on_imu(const ImuSample& s) {
   out_.t = s.t_s;
   out_.u = u;
   keep_mean_after(buf_size_ - 1);
-  if (params_.omega_lowpass_Hz > 0.0 || params_.accel_lowpass_Hz > 0.0) filter_outputs(s, s.t_s - t_prev_imu);
+  if (hot_.lowpass) filter_outputs(s, s.t_s - t_prev_imu);
 }
 
 void StateEstimator::on_pose(const PoseSample& s) {
-  if (params_.mode == EstimatorMode::PassThrough) return;
+  if (hot_.mode == EstimatorMode::PassThrough) return;
   if (!std::isfinite(s.t_s) || !plausible(s.p_W_m) || !is_rotation(s.R_WB)) {
     ++stats_.pose_rejected_bad;
     return;
@@ -451,7 +458,7 @@ void StateEstimator::on_pose(const PoseSample& s) {
     const double t0 = params_.compensate_latency || !have_imu_ ? s.t_s : std::max(s.t_s, last_imu_.t_s);
     Input prev;
     while (buf_size_ > 0 && buf(0).t_s <= t0 + kTimeEps_s) {
-      if (t0 - buf(0).t_s <= params_.imu_timeout_s) prev = input_of(buf(0));
+      if (t0 - buf(0).t_s <= hot_.imu_timeout_s) prev = input_of(buf(0));
       buf_head_ = (buf_head_ + 1) % kEstimatorImuBuffer;
       --buf_size_;
     }
@@ -485,7 +492,7 @@ void StateEstimator::on_pose(const PoseSample& s) {
 }
 
 void StateEstimator::on_truth(const StateEstimate& truth) {
-  if (params_.mode != EstimatorMode::PassThrough) return;
+  if (hot_.mode != EstimatorMode::PassThrough) return;
   truth_ = truth;
   have_truth_ = true;
 }
@@ -494,26 +501,26 @@ void StateEstimator::on_truth(const StateEstimate& truth) {
 
 StateEstimate StateEstimator::estimate(double t_s) const {
   StateEstimate e;
-  if (params_.mode == EstimatorMode::PassThrough) {
+  if (hot_.mode == EstimatorMode::PassThrough) {
     if (!have_truth_) {
       e.t_s = t_s;
       return e;
     }
     e = truth_;
-    e.pose_valid = truth_.pose_valid && (t_s - truth_.t_s) <= params_.pose_timeout_s;
+    e.pose_valid = truth_.pose_valid && (t_s - truth_.t_s) <= hot_.pose_timeout_s;
     return e;
   }
   e.t_s = t_s;
   if (!initialized_) return e;
 
-  const double dt = std::clamp(t_s - out_.t, 0.0, params_.max_extrapolation_s);
-  const bool imu_fresh = have_imu_ && (t_s - last_imu_.t_s) <= params_.imu_timeout_s;
+  const double dt = std::clamp(t_s - out_.t, 0.0, hot_.max_extrapolation_s);
+  const bool imu_fresh = have_imu_ && (t_s - last_imu_.t_s) <= hot_.imu_timeout_s;
   if (imu_fresh) {
-    const bool lp_w = params_.omega_lowpass_Hz > 0.0 && lp_started_;
-    const bool lp_a = params_.accel_lowpass_Hz > 0.0 && lp_started_;
+    const bool lp_w = hot_.lowpass && lp_started_ && params_.omega_lowpass_Hz > 0.0;
+    const bool lp_a = hot_.lowpass && lp_started_ && params_.accel_lowpass_Hz > 0.0;
     e.omega_B_radps = lp_w ? omega_lp_ : Vec3(last_imu_.gyro_B_radps - core_.b_g);
     const Vec3 a_now =
-        out_.R * (last_imu_.accel_B_mps2 - core_.b_a) - params_.gravity_mps2 * Vec3::UnitZ();
+        out_.R * (last_imu_.accel_B_mps2 - core_.b_a) - hot_.gravity_mps2 * Vec3::UnitZ();
     e.accel_W_mps2 = lp_a ? accel_lp_ : a_now;
     // extrapolate with the raw (unfiltered) newest sample: a filter's lag must not leak in
     const Vec3 w_now = last_imu_.gyro_B_radps - core_.b_g;
@@ -531,7 +538,7 @@ StateEstimate StateEstimator::estimate(double t_s) const {
     e.v_W_mps = out_.v;
     e.R_WB = out_.R;
   }
-  e.pose_valid = (t_s - last_pose_t_s_) <= params_.pose_timeout_s;
+  e.pose_valid = (t_s - last_pose_t_s_) <= hot_.pose_timeout_s;
   e.gyro_bias_B_radps = core_.b_g;
   e.accel_bias_B_mps2 = core_.b_a;
   return e;

@@ -160,8 +160,8 @@ class StateEstimator {
   // touches (parameters, output, bookkeeping, the core's time and biases; the truth in
   // PassThrough); prefetch_buffer(), once that is in cache, for the buffer slot the next
   // IMU sample goes to and the oldest one; prefetch_update(), once that is in cache, for
-  // what a pose arriving now touches besides: the core's mean and covariance and the
-  // buffered samples.
+  // what a pose arriving now touches besides: the core's mean and covariance, the
+  // parameters and the buffered samples.
   void prefetch_state() const;
   void prefetch_buffer() const;
   void prefetch_update() const;
@@ -237,9 +237,25 @@ class StateEstimator {
 
   friend struct StateEstimatorTestPeer;  // tests: switch the reuse off, compare bit for bit
 
+  // The parameters every IMU sample or estimate reads, copied from params_ (which only
+  // poses, the optional low-pass and the constructor read, and which sits with the cold
+  // parts below): one cache line, not the three StateEstimatorParams spans. Session 12:
+  // 5 % fewer last-level misses per vehicle-step at 1000 vehicles in a 4 MiB cache model
+  // (docs/performance.md §2); bit-identical.
+  struct PerSample {
+    double gravity_mps2 = kGravity_mps2;
+    double imu_timeout_s = 0.0;
+    double max_pose_delay_s = 0.0;
+    double max_extrapolation_s = 0.0;
+    double pose_timeout_s = 0.0;
+    EstimatorMode mode = EstimatorMode::Filter;
+    bool lowpass = false;  // omega_lowpass_Hz > 0 or accel_lowpass_Hz > 0
+  };
+
   // Layout: what every IMU sample and estimate touches first (prefetch_state), up to the
-  // core's head; the rest of the core (prefetch_update), the PassThrough truth, the buffer.
-  StateEstimatorParams params_;
+  // core's head; the rest of the core (prefetch_update), then the cold parts (the
+  // parameters, the optional low-pass state, the PassThrough truth) and the buffer.
+  PerSample hot_;
   bool initialized_ = false;
   bool have_imu_ = false;
   bool lp_started_ = false;
@@ -250,11 +266,12 @@ class StateEstimator {
   double last_pose_t_s_ = -1e300;  // capture time of the newest accepted pose
   ImuSample last_imu_;             // newest accepted IMU sample
   Output out_;
+  StateEstimatorStats stats_;
+  Core core_;
+  StateEstimatorParams params_;
   // optional low-passed outputs
   Vec3 omega_lp_ = Vec3::Zero();
   Vec3 accel_lp_ = Vec3::Zero();
-  StateEstimatorStats stats_;
-  Core core_;
   StateEstimate truth_;  // PassThrough
   std::array<ImuSample, kEstimatorImuBuffer> buf_{};
   std::array<Mean, kEstimatorMeanCache> means_{};
