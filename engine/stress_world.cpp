@@ -1,5 +1,6 @@
 #include "engine/stress_world.hpp"
 
+#include "engine/alternating_rounds.hpp"
 #include "engine/bare_bullet_world.hpp"
 #include "engine/scenario_world.hpp"
 
@@ -553,8 +554,9 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
 const BareComparison& StressRunner::compare_bare(int rounds) {
   BareComparison& c = summary_.vs_bare;
   c = BareComparison{};
-  if (rounds < 1 || rounds > 1000) {
-    throw std::invalid_argument("compare_bare: rounds must be in [1, 1000] (got " + std::to_string(rounds) + ")");
+  if (rounds < 1 || rounds > kMaxBareComparisonRounds) {
+    throw std::invalid_argument("compare_bare: rounds must be in [1, " + std::to_string(kMaxBareComparisonRounds) +
+                                "] (got " + std::to_string(rounds) + ")");
   }
   std::vector<VehicleDef> defs;
   defs.reserve(ids_.size());
@@ -564,38 +566,22 @@ const BareComparison& StressRunner::compare_bare(int rounds) {
   const int round_steps = std::max(100, 50000 / std::max(n, 1));
   for (int k = 0; k < round_steps; ++k) bare.step();  // its first steps set up pairs and pools
   world_->set_profiling(0);
-  std::vector<double> ratios;
-  ratios.reserve(static_cast<size_t>(rounds));
-  double cpu_ours = 0.0, cpu_bare = 0.0;
-  for (int r = 0; r < rounds; ++r) {
+  AlternatingRounds timed;  // ours = A, bare = B
+  timed.reserve(rounds);
+  auto step_ours = [this] {
     world_->step();
     after_step();
-    double c0 = process_cpu_s();
-    for (int k = 0; k < round_steps; ++k) {
-      world_->step();
-      after_step();
-    }
-    const double ours = process_cpu_s() - c0;
-    bare.step();
-    c0 = process_cpu_s();
-    for (int k = 0; k < round_steps; ++k) bare.step();
-    const double b = process_cpu_s() - c0;
-    cpu_ours += ours;
-    cpu_bare += b;
-    if (b > 0.0) ratios.push_back(ours / b);
-  }
+  };
+  for (int r = 0; r < rounds; ++r) timed.round(round_steps, step_ours, [&bare] { bare.step(); }, process_cpu_s);
   world_->set_profiling(config_.profile_every);
   const double vsteps = static_cast<double>(rounds) * round_steps * std::max(n, 1);
   c.rounds = rounds;
   c.steps_per_round = round_steps;
-  c.ours_cpu_us_per_vehicle_step = 1e6 * cpu_ours / vsteps;
-  c.bare_cpu_us_per_vehicle_step = 1e6 * cpu_bare / vsteps;
-  if (!ratios.empty()) {
-    std::sort(ratios.begin(), ratios.end());
-    c.ratio_median = ratios[ratios.size() / 2];
-    c.ratio_min = ratios.front();
-    c.ratio_max = ratios.back();
-  }
+  c.ours_cpu_us_per_vehicle_step = 1e6 * timed.a_s() / vsteps;
+  c.bare_cpu_us_per_vehicle_step = 1e6 * timed.b_s() / vsteps;
+  c.ratio_median = timed.median();
+  c.ratio_min = timed.min();
+  c.ratio_max = timed.max();
   c.bare_mean_height_m = bare.mean_height_m();
   return c;
 }

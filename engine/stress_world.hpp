@@ -97,6 +97,7 @@ struct VehicleFailure {
 };
 
 // Ours against bare Bullet stepping the same bodies (StressRunner::compare_bare).
+inline constexpr int kMaxBareComparisonRounds = 1000;
 struct BareComparison {
   int rounds = 0;                        // 0: not measured
   int steps_per_round = 0;               // per side
@@ -181,10 +182,9 @@ class StressRunner {
   // After run(): the cost per vehicle-step of this world against bare Bullet stepping the
   // same bodies (BareBulletWorld: the vehicles' defs, the world's ground, solver and step;
   // hover rotor forces; no ring model, sensors, estimator, stack or avatars). `rounds`
-  // (1..1000) rounds in turn, each side max(100, 50 000 / N) steps after one untimed step
-  // (which brings its memory back into the caches); the ratio is the median of the
-  // rounds' ratios, so a change in the machine's speed hits both sides of a round. The
-  // world steps on past its duration with profiling off and the runner's telemetry rows
+  // (1..kMaxBareComparisonRounds) rounds in turn (engine/alternating_rounds.hpp), each
+  // side max(100, 50 000 / N) steps after one untimed step; the ratio is the median of
+  // the rounds' ratios. The world steps on past its duration with profiling off and the runner's telemetry rows
   // still read (its cost is the stress world's), the summary's other fields stay as run()
   // wrote them. Process CPU time: with threads > 1 ours is the sum over the threads.
   const BareComparison& compare_bare(int rounds);

@@ -28,6 +28,7 @@
 
 #include <btBulletDynamicsCommon.h>
 
+#include "engine/alternating_rounds.hpp"
 #include "engine/bullet_heap.hpp"
 #include "engine/vehicle_plant.hpp"
 #include "engine/vehicle_shape.hpp"
@@ -285,32 +286,19 @@ void BM_OursVsBare(benchmark::State& state) {
   w.step_for(0.5);
   for (int k = 0; k < 500; ++k) bare.step();
   const int round_steps = std::max(100, 50000 / n);
-  std::vector<double> ratios;
-  double cpu_ours = 0.0, cpu_bare = 0.0;
-  for (auto _ : state) {
-    w.step();
-    double c0 = cpu_s();
-    for (int k = 0; k < round_steps; ++k) w.step();
-    const double ours = cpu_s() - c0;
-    bare.step();
-    c0 = cpu_s();
-    for (int k = 0; k < round_steps; ++k) bare.step();
-    const double b = cpu_s() - c0;
-    cpu_ours += ours;
-    cpu_bare += b;
-    if (b > 0.0) ratios.push_back(ours / b);
-  }
-  if (ratios.empty()) return;
-  std::sort(ratios.begin(), ratios.end());
-  const double median = ratios[ratios.size() / 2];
+  AlternatingRounds rounds;  // ours = A, bare = B
+  rounds.reserve(static_cast<int>(state.max_iterations));
+  for (auto _ : state) rounds.round(round_steps, [&] { w.step(); }, [&] { bare.step(); }, cpu_s);
+  if (rounds.rounds() == 0) return;
+  const double median = rounds.median();
   const double vsteps = static_cast<double>(state.iterations()) * round_steps * n;
   state.counters["ratio_median"] = median;
-  state.counters["ratio_min"] = ratios.front();
-  state.counters["ratio_max"] = ratios.back();
+  state.counters["ratio_min"] = rounds.min();
+  state.counters["ratio_max"] = rounds.max();
   Row& r = table()[n];
   r.paired_ratio = median;
-  r.paired_ours_us = 1e6 * cpu_ours / vsteps;
-  r.paired_bare_us = 1e6 * cpu_bare / vsteps;
+  r.paired_ours_us = 1e6 * rounds.a_s() / vsteps;
+  r.paired_bare_us = 1e6 * rounds.b_s() / vsteps;
 }
 
 BENCHMARK(BM_SingleVehicle_TruthSensing)->MinTime(1.0)->Unit(benchmark::kMicrosecond);

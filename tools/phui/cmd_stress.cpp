@@ -186,8 +186,8 @@ int run(int argc, char** argv) {
     c.physics_dt_s = 1.0 / c.physics_dt_s;
     c.physics_dt_given = true;
   }
-  if (bare_rounds < 0 || bare_rounds > 1000) {
-    std::fprintf(stderr, "--compare-bare: must be in [0, 1000] rounds (got %d)\n", bare_rounds);
+  if (bare_rounds < 0 || bare_rounds > kMaxBareComparisonRounds) {
+    std::fprintf(stderr, "--compare-bare: must be in [0, %d] rounds (got %d)\n", kMaxBareComparisonRounds, bare_rounds);
     return 2;
   }
   c.seed_given = scenario_path.empty() || *seed_opt;
