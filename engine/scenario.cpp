@@ -3,26 +3,24 @@
 //
 // The reader walks the document with one Obj cursor per JSON object: each key the schema
 // reads is registered, whatever is left over is an unknown key (with a "did you mean"
-// suggestion). Messages follow the vehicle config loader (vehicles/vehicle_params_json.cpp)
-// word for word where the two overlap ("expected a number, got ...", "missing required
-// key ...", "unknown key (did you mean ...)"), so a user sees one style. Vehicle params
+// suggestion). The value readers and their messages are the vehicle config loader's
+// (vehicles/config_json.hpp: "expected a number, got ...", "unknown key (did you mean
+// ...)"), so a user sees one style. Vehicle params
 // (the `params` file, `stack` and `plant` overrides) go through vehicle_params_from_json
 // itself, and its key path is appended to the scenario's.
 //
-// Errors travel as a LoadError exception inside this file only; the public functions
+// Errors travel as a config_json::Error exception inside this file only; the public functions
 // catch it (and anything else) and return a Result failure.
 #include "engine/scenario.hpp"
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
-#include <set>
 #include <string_view>
 #include <utility>
 
 #include "engine/telemetry_signals.hpp"
+#include "vehicles/config_json.hpp"
 #include "vehicles/trajectory_generator.hpp"
 #include "vehicles/vehicle_params_json.hpp"
 
@@ -43,146 +41,11 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kDegToRad = kPi / 180.0;
 constexpr double kRadToDeg = 180.0 / kPi;
 
-// ---- errors -------------------------------------------------------------------------------
+// ---- the errors, value readers and messages shared with the vehicle loader --------------------
 
-struct LoadError {
-  std::string path;  // key path ("avatars[1].script[3].sensor"); "" for the document
-  std::string what;
-};
+using namespace config_json;
 
-[[noreturn]] void fail(std::string path, std::string what) { throw LoadError{std::move(path), std::move(what)}; }
-
-std::string join_message(const std::string& source, const LoadError& e) {
-  std::string msg = source;
-  for (const std::string* part : {&e.path, &e.what}) {
-    if (part->empty()) continue;
-    if (!msg.empty()) msg += ": ";
-    msg += *part;
-  }
-  return msg;
-}
-
-std::string index_path(const std::string& path, size_t i) { return path + "[" + std::to_string(i) + "]"; }
-
-// ---- describing values ------------------------------------------------------------------------
-
-// Shortest text that reads back to the same double; integral values without ".0"
-// (5 rather than 5.0: a JSON integer read as a double prints as written).
-std::string fmt_number(double x) {
-  if (std::isnan(x)) return "nan";
-  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
-  if (x == std::floor(x) && std::abs(x) < 1e15) return std::to_string(static_cast<long long>(x));
-  return json(x).dump();
-}
-
-std::string fmt_bound(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", x);
-  return buf;
-}
-
-std::string describe(const json& j) {
-  switch (j.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::boolean: return j.get<bool>() ? "true" : "false";
-    case json::value_t::number_float: return fmt_number(j.get<double>());
-    case json::value_t::number_integer:
-    case json::value_t::number_unsigned: return j.dump();
-    case json::value_t::string: {
-      std::string s = j.dump(-1, ' ', true, json::error_handler_t::replace);
-      if (s.size() > 42) s = s.substr(0, 40) + "...\"";
-      return s;
-    }
-    case json::value_t::array: return "an array of " + std::to_string(j.size());
-    case json::value_t::object: return "an object";
-    default: return "a binary value";
-  }
-}
-
-std::string got(const json& j) { return ", got " + describe(j); }
-
-std::string quoted_list(const std::vector<std::string>& names) {
-  std::string s;
-  for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + ("\"" + names[i] + "\"");
-  return s;
-}
-
-// ---- "did you mean" (same rule as the vehicle loader) --------------------------------------------
-
-size_t edit_distance(std::string_view a, std::string_view b) {
-  std::vector<size_t> row(b.size() + 1);
-  for (size_t k = 0; k <= b.size(); ++k) row[k] = k;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t diag = row[0];
-    row[0] = i;
-    for (size_t k = 1; k <= b.size(); ++k) {
-      const bool same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
-                        std::tolower(static_cast<unsigned char>(b[k - 1]));
-      const size_t next = std::min({row[k] + 1, row[k - 1] + 1, diag + (same ? 0 : 1)});
-      diag = row[k];
-      row[k] = next;
-    }
-  }
-  return row[b.size()];
-}
-
-// the closest name if it is close enough to be a typo, else nullptr
-const std::string* suggestion(const std::string& key, const std::vector<std::string>& known) {
-  const std::string* best = nullptr;
-  size_t best_distance = 0;
-  for (const std::string& k : known) {
-    const size_t d = edit_distance(key, k);
-    if (!best || d < best_distance) best = &k, best_distance = d;
-  }
-  const size_t limit = std::min<size_t>(3, 1 + key.size() / 4);
-  return best && best_distance <= limit ? best : nullptr;
-}
-
-std::string unknown_key_message(const std::string& key, const std::vector<std::string>& known) {
-  if (const std::string* s = suggestion(key, known)) return "unknown key (did you mean \"" + *s + "\"?)";
-  std::string list;
-  std::set<std::string> listed;
-  for (const std::string& k : known)
-    if (listed.insert(k).second) list += (list.empty() ? "" : ", ") + k;
-  return "unknown key (expected one of: " + list + ")";
-}
-
-// "unknown metric \"x\" (did you mean \"y\"?)" / "(expected one of ...)" for long lists: a hint
-std::string unknown_name_message(const char* what, const std::string& name, const std::vector<std::string>& known) {
-  std::string msg = std::string("unknown ") + what + " \"" + name + "\"";
-  if (const std::string* s = suggestion(name, known)) return msg + " (did you mean \"" + *s + "\"?)";
-  return msg + " (see docs/scenarios.md for the list)";
-}
-
-// ---- ranges -------------------------------------------------------------------------------------
-
-constexpr double kMaxMagnitude = 1e6;
-
-struct Range {
-  double lo = -kMaxMagnitude;
-  double hi = kMaxMagnitude;
-  bool lo_open = false;
-  bool hi_open = false;
-};
-constexpr Range kAnyNumber{};
-constexpr Range kPositive{0.0, kMaxMagnitude, true, false};
-constexpr Range kNonNegative{0.0, kMaxMagnitude, false, false};
-constexpr Range closed(double lo, double hi) { return {lo, hi, false, false}; }
-constexpr Range left_open(double lo, double hi) { return {lo, hi, true, false}; }
-
-double check_number(double x, const std::string& path, const Range& r, const json& as_written) {
-  if (!std::isfinite(x)) fail(path, "expected a finite number" + got(as_written));
-  if (r.lo_open ? !(x > r.lo) : !(x >= r.lo))
-    fail(path, std::string("expected ") + (r.lo_open ? "> " : ">= ") + fmt_bound(r.lo) + got(as_written));
-  if (r.hi_open ? !(x < r.hi) : !(x <= r.hi))
-    fail(path, std::string("expected ") + (r.hi_open ? "< " : "<= ") + fmt_bound(r.hi) + got(as_written));
-  return x;
-}
-
-double read_number(const json& j, const std::string& path, const Range& r) {
-  if (!j.is_number()) fail(path, "expected a number" + got(j));
-  return check_number(j.get<double>(), path, r, j);
-}
+Vec3 read_vec3(const json& j, const std::string& path, const Range& r) { return config_json::read_vector<3>(j, path, r); }
 
 // "expected an integer in 1..8, got 9"
 int64_t read_integer(const json& j, const std::string& path, int64_t lo, int64_t hi) {
@@ -194,54 +57,27 @@ int64_t read_integer(const json& j, const std::string& path, int64_t lo, int64_t
   return j.is_number_unsigned() ? static_cast<int64_t>(j.get<uint64_t>()) : j.get<int64_t>();
 }
 
-bool read_bool(const json& j, const std::string& path) {
-  if (!j.is_boolean()) fail(path, "expected true or false" + got(j));
-  return j.get<bool>();
+std::string quoted_list(const std::vector<std::string>& names) {
+  std::string s;
+  for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + ("\"" + names[i] + "\"");
+  return s;
 }
 
-std::string read_string(const json& j, const std::string& path) {
-  if (!j.is_string() || j.get_ref<const std::string&>().empty()) fail(path, "expected a non-empty string" + got(j));
-  return j.get<std::string>();
+// "unknown metric \"x\" (did you mean \"y\"?)" / "(expected one of ...)" for long lists: a hint
+std::string unknown_name_message(const char* what, const std::string& name, const std::vector<std::string>& known) {
+  std::string msg = std::string("unknown ") + what + " \"" + name + "\"";
+  if (const std::string* s = suggestion(name, known)) return msg + " (did you mean \"" + *s + "\"?)";
+  return msg + " (see docs/scenarios.md for the list)";
 }
 
-Vec3 read_vec3(const json& j, const std::string& path, const Range& r) {
-  if (!j.is_array() || j.size() != 3) fail(path, "expected 3 numbers" + got(j));
-  Vec3 v;
-  for (int i = 0; i < 3; ++i) v[i] = read_number(j[static_cast<size_t>(i)], index_path(path, i), r);
-  return v;
-}
-
-Vec3 read_direction(const json& j, const std::string& path) {
-  Vec3 v = read_vec3(j, path, kAnyNumber);
-  const double n = v.norm();
-  if (!(n > 1e-9)) fail(path, "expected a non-zero vector, got [" + fmt_number(v.x()) + ", " + fmt_number(v.y()) + ", " +
-                                  fmt_number(v.z()) + "]");
-  if (std::abs(n - 1.0) > 1e-12) v /= n;
-  return v;
-}
-
-template <class E>
-struct EnumName {
-  E value;
-  const char* name;
-};
+// ---- enumerations --------------------------------------------------------------------------------
 
 template <class E, size_t N>
-E read_enum(const json& j, const std::string& path, const EnumName<E> (&names)[N]) {
-  if (j.is_string())
-    for (const auto& n : names)
-      if (j.get_ref<const std::string&>() == n.name) return n.value;
-  std::string s = N > 2 ? "expected one of " : "expected ";
-  for (size_t i = 0; i < N; ++i) s += (i ? (N == 2 ? " or " : ", ") : "") + ("\"" + std::string(names[i].name) + "\"");
-  fail(path, s + got(j));
+std::string enum_name(E value, const EnumName<E> (&names)[N]) {
+  const EnumName<E>* n = find_enum(value, names);
+  return n ? std::string(n->name) : std::string("?");
 }
 
-template <class E, size_t N>
-const char* enum_name(E value, const EnumName<E> (&names)[N]) {
-  for (const auto& n : names)
-    if (n.value == value) return n.name;
-  return "?";
-}
 
 constexpr EnumName<TrajectoryKind> kTrajectoryKinds[] = {{TrajectoryKind::Hover, "hover"},
                                                          {TrajectoryKind::Takeoff, "takeoff"},
@@ -301,7 +137,7 @@ class Obj {
     if (const json* j = opt(key)) out = read_bool(*j, at(key));
   }
   void str(const char* key, std::string& out) {
-    if (const json* j = opt(key)) out = read_string(*j, at(key));
+    if (const json* j = opt(key)) out = read_name(*j, at(key));
   }
   void vec3(const char* key, Vec3& out, const Range& r = kAnyNumber) {
     if (const json* j = opt(key)) out = read_vec3(*j, at(key), r);
@@ -751,7 +587,7 @@ ScenarioVehicle read_vehicle(Obj& o, size_t index, const std::string& base_dir, 
   if (const json* p = o.opt("params")) {
     const std::string pp = o.at("params");
     if (p->is_string()) {
-      const std::string written = read_string(*p, pp);
+      const std::string written = read_name(*p, pp);
       const std::string file = find_params_file(written, base_dir);
       if (file.empty())
         fail(pp, "cannot find \"" + written + "\" (looked next to the scenario, in the folders above it and in the "
@@ -917,7 +753,7 @@ ScriptedAction read_action(const json& j, const std::string& path, const Scenari
 
   const ScenarioVehicle* target = nullptr;
   if (const json* v = o.opt("vehicle")) {
-    sa.vehicle = read_string(*v, o.at("vehicle"));
+    sa.vehicle = read_name(*v, o.at("vehicle"));
     target = sc.find_vehicle(sa.vehicle);
     if (!target) {
       std::vector<std::string> names;
@@ -1050,18 +886,18 @@ Expectation read_expectation(const json& j, const std::string& path, const Scena
   Expectation e;
   e.key_path = path;
   if (const json* v = o.opt("vehicle")) {
-    e.vehicle = read_string(*v, o.at("vehicle"));
+    e.vehicle = read_name(*v, o.at("vehicle"));
     if (!sc.find_vehicle(e.vehicle)) {
       std::vector<std::string> names;
       for (const ScenarioVehicle& x : sc.vehicles) names.push_back(x.def.name);
       fail(o.at("vehicle"), "unknown vehicle \"" + e.vehicle + "\" (vehicles: " + quoted_list(names) + ")");
     }
   }
-  e.metric = read_string(o.req("metric"), o.at("metric"));
+  e.metric = read_name(o.req("metric"), o.at("metric"));
   e.windowed = e.metric.rfind("window_", 0) == 0;
   if (e.windowed) {
     e.stat = read_enum(o.req("metric"), o.at("metric"), kWindowStats);
-    e.signal = read_string(o.req("signal"), o.at("signal"));
+    e.signal = read_name(o.req("signal"), o.at("signal"));
     // the signal must exist for every vehicle it applies to
     for (const ScenarioVehicle& v : sc.vehicles) {
       if (!e.vehicle.empty() && v.def.name != e.vehicle) continue;
@@ -1190,7 +1026,7 @@ Result<Scenario> scenario_from_json(const nlohmann::json& j, const std::string& 
   using R = Result<Scenario>;
   try {
     return read_scenario(j, source, base_dir);
-  } catch (const LoadError& e) {
+  } catch (const Error& e) {
     return R::failure(join_message(source, e));
   } catch (const std::exception& e) {
     return R::failure(join_message(source, {"", std::string("internal error: ") + e.what()}));

@@ -91,7 +91,7 @@ void ClientHub::on_binary(uint64_t session, std::string_view bytes, double now_s
 
 // ---- sending -------------------------------------------------------------------------------
 
-bool ClientHub::send_control(Session& s, const std::string& text) {
+bool ClientHub::control_room(Session& s) {
   if (s.closing) return false;
   if (s.link->buffered_bytes() > opt_.control_budget_bytes) {
     // not reading even its replies: a stuck client; drop it rather than queue
@@ -100,28 +100,27 @@ bool ClientHub::send_control(Session& s, const std::string& text) {
     s.link->close(1008, "client is not reading (send budget exceeded)");
     return false;
   }
+  return true;
+}
+
+bool ClientHub::send_control(Session& s, const std::string& text) {
+  if (!control_room(s)) return false;
   s.link->send_text(text);
   stats_.bytes_sent += text.size();
   note_buffered(s);
   return true;
 }
 
-void ClientHub::note_buffered(const Session& s) {
-  stats_.max_buffered_bytes = std::max(stats_.max_buffered_bytes, s.link->buffered_bytes());
-}
-
 bool ClientHub::send_control_binary(Session& s, const std::string& bytes) {
-  if (s.closing) return false;
-  if (s.link->buffered_bytes() > opt_.control_budget_bytes) {
-    s.closing = true;
-    ++stats_.disconnected_slow;
-    s.link->close(1008, "client is not reading (send budget exceeded)");
-    return false;
-  }
+  if (!control_room(s)) return false;
   s.link->send_binary(bytes);
   stats_.bytes_sent += bytes.size();
   note_buffered(s);
   return true;
+}
+
+void ClientHub::note_buffered(const Session& s) {
+  stats_.max_buffered_bytes = std::max(stats_.max_buffered_bytes, s.link->buffered_bytes());
 }
 
 bool ClientHub::telemetry_room(const Session& s) const {

@@ -83,6 +83,8 @@ class ClientHub {
 
  private:
   // ---- sending (budgets) ----
+  // false, and the client dropped, when it is not reading even its replies
+  bool control_room(Session& s);
   bool send_control(Session& s, const std::string& text);            // replies, events
   bool send_control_binary(Session& s, const std::string& bytes);
   bool telemetry_room(const Session& s) const;

@@ -11,13 +11,13 @@
 // span several keys (ω_min < ω_max, the rotors can lift the vehicle, geofence min < max...)
 // live in check_consistency().
 //
-// Errors travel as a ConfigError exception inside this file only; every public function
+// Errors travel as a config_json::Error exception (vehicles/config_json.hpp, whose readers
+// and messages the scenario loader shares) inside this file only; every public function
 // catches it (and anything else) and returns a Result failure or an error string.
 #include "vehicles/vehicle_params_json.hpp"
 
 #include <algorithm>
 #include <array>
-#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -31,114 +31,22 @@
 #include <utility>
 #include <vector>
 
+#include "vehicles/config_json.hpp"
+
 namespace phui {
 namespace {
 
 using json = nlohmann::json;
 
-// ---- errors -----------------------------------------------------------------------------
+// The errors, value readers and messages shared with the scenario loader.
+using namespace config_json;
 
-struct ConfigError {
-  std::string path;  // key path such as "ring.sensors[3].normal_B"; "" for the document
-  std::string what;  // "expected ..., got ..."
-};
-
-[[noreturn]] void fail(std::string path, std::string what) {
-  throw ConfigError{std::move(path), std::move(what)};
-}
-
-// "<source>: <path>: <what>", leaving out empty parts
-std::string join_message(const std::string& source, const ConfigError& e) {
-  std::string msg = source;
-  for (const std::string* part : {&e.path, &e.what}) {
-    if (part->empty()) continue;
-    if (!msg.empty()) msg += ": ";
-    msg += *part;
-  }
-  return msg;
-}
-
-std::string index_path(const std::string& path, std::size_t i) {
-  return path + "[" + std::to_string(i) + "]";
-}
-
-// ---- describing values in messages --------------------------------------------------------
-
-// Shortest text that reads back to the same double; non-finite values spelled out.
-std::string fmt_number(double x) {
-  if (std::isnan(x)) return "nan";
-  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
-  return json(x).dump();
-}
-
-// Bounds in messages: short ("1.5708", "1e+06").
-std::string fmt_bound(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", x);
-  return buf;
-}
-
-template <class Derived>
-std::string fmt_vector(const Eigen::MatrixBase<Derived>& v) {
-  std::string s = "[";
-  for (Eigen::Index i = 0; i < v.size(); ++i) s += (i ? ", " : "") + fmt_number(v[i]);
-  return s + "]";
-}
-
-// What a JSON value is, for "got ...": numbers and short strings verbatim, containers by size.
-std::string describe(const json& j) {
-  switch (j.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::boolean: return j.get<bool>() ? "true" : "false";
-    case json::value_t::number_float: return fmt_number(j.get<double>());
-    case json::value_t::number_integer:
-    case json::value_t::number_unsigned: return j.dump();
-    case json::value_t::string: {
-      // ASCII-escaped, invalid UTF-8 replaced: always printable, never throws
-      std::string s = j.dump(-1, ' ', true, json::error_handler_t::replace);
-      if (s.size() > 42) s = s.substr(0, 40) + "...\"";
-      return s;
-    }
-    case json::value_t::array: return "an array of " + std::to_string(j.size());
-    case json::value_t::object: return "an object";
-    default: return "a binary value";
-  }
-}
-
-std::string got(const json& j) { return ", got " + describe(j); }
-
-// ---- ranges --------------------------------------------------------------------------------
-
-// No quantity of a small vehicle is larger than this in SI units; larger numbers are typos
-// (or attacks) and would overflow downstream (k_f·ω², squared distances...).
-constexpr double kMaxMagnitude = 1e6;
-
-struct Range {
-  double lo = -kMaxMagnitude;
-  double hi = kMaxMagnitude;
-  bool lo_open = false;  // lo itself excluded
-  bool hi_open = false;
-};
-constexpr Range kAnyNumber{};
-constexpr Range kPositive{0.0, kMaxMagnitude, true, false};
-constexpr Range kNonNegative{0.0, kMaxMagnitude, false, false};
-constexpr Range closed(double lo, double hi) { return {lo, hi, false, false}; }
+// ---- integers ------------------------------------------------------------------------------
 
 struct IntRange {
   int lo;
   int hi;
 };
-
-// Finite and inside r; NaN fails every comparison, so it can never pass. `as_written`
-// is how the value appeared in the JSON ("0" rather than "0.0"), when it came from there.
-void check_number(double x, const std::string& path, const Range& r, const json* as_written = nullptr) {
-  const auto got_x = [&] { return ", got " + (as_written ? describe(*as_written) : fmt_number(x)); };
-  if (!std::isfinite(x)) fail(path, "expected a finite number" + got_x());
-  if (r.lo_open ? !(x > r.lo) : !(x >= r.lo))
-    fail(path, std::string("expected ") + (r.lo_open ? "> " : ">= ") + fmt_bound(r.lo) + got_x());
-  if (r.hi_open ? !(x < r.hi) : !(x <= r.hi))
-    fail(path, std::string("expected ") + (r.hi_open ? "< " : "<= ") + fmt_bound(r.hi) + got_x());
-}
 
 void check_integer(double x, const std::string& path, const IntRange& r, const json* as_written = nullptr) {
   const std::string got_x = ", got " + (as_written ? describe(*as_written) : fmt_number(x));
@@ -146,13 +54,15 @@ void check_integer(double x, const std::string& path, const IntRange& r, const j
   if (x > r.hi) fail(path, "expected <= " + std::to_string(r.hi) + got_x);
 }
 
+int read_integer(const json& j, const std::string& path, const IntRange& r) {
+  const double x = j.is_number() ? j.get<double>() : 0.5;  // 0.5: not an integer
+  if (!std::isfinite(x) || x != std::floor(x)) fail(path, "expected an integer" + got(j));
+  check_integer(x, path, r, &j);
+  return static_cast<int>(x);
+}
+
 // ---- enums -------------------------------------------------------------------------------
 
-template <class E>
-struct EnumName {
-  E value;
-  std::string_view name;
-};
 template <class E, std::size_t N>
 using EnumNames = std::array<EnumName<E>, N>;
 
@@ -165,120 +75,14 @@ constexpr EnumNames<SplitFormulation, 2> kFormulationNames{
 enum class RingPreset : uint8_t { Paper };  // read-only key ring.preset
 constexpr EnumNames<RingPreset, 1> kRingPresetNames{{{RingPreset::Paper, "paper"}}};
 
-// "expected "x"", "expected "x" or "plus"", "expected one of "a", "b", "c""
-template <class E, std::size_t N>
-std::string expected_one_of(const EnumNames<E, N>& names) {
-  std::string s = N > 2 ? "expected one of " : "expected ";
-  for (std::size_t i = 0; i < N; ++i) {
-    if (i) s.append(N == 2 ? " or " : ", ");
-    s.push_back('"');
-    s.append(names[i].name);
-    s.push_back('"');
-  }
-  return s;
-}
-
-template <class E, std::size_t N>
-const EnumName<E>* find_enum(E value, const EnumNames<E, N>& names) {
-  for (const auto& n : names)
-    if (n.value == value) return &n;
-  return nullptr;
-}
-
-// ---- the reader helper family: one JSON value at a key path -------------------------------
+// ---- vectors -------------------------------------------------------------------------------
 
 enum class Shape { Vector, ScalarOrVector };  // ScalarOrVector: 5 means (5, 5, 5)
 enum class Need { Optional, Required };
 
-double read_number(const json& j, const std::string& path, const Range& r) {
-  if (!j.is_number()) fail(path, "expected a number" + got(j));
-  const double x = j.get<double>();
-  check_number(x, path, r, &j);
-  return x;
-}
-
-int read_integer(const json& j, const std::string& path, const IntRange& r) {
-  const double x = j.is_number() ? j.get<double>() : 0.5;  // 0.5: not an integer
-  if (!std::isfinite(x) || x != std::floor(x)) fail(path, "expected an integer" + got(j));
-  check_integer(x, path, r, &j);
-  return static_cast<int>(x);
-}
-
-bool read_bool(const json& j, const std::string& path) {
-  if (!j.is_boolean()) fail(path, "expected true or false" + got(j));
-  return j.get<bool>();
-}
-
-std::string read_name(const json& j, const std::string& path) {
-  if (!j.is_string() || j.get_ref<const std::string&>().empty())
-    fail(path, "expected a non-empty string" + got(j));
-  return j.get<std::string>();
-}
-
 template <int N>
-Eigen::Matrix<double, N, 1> read_vector(const json& j, const std::string& path, const Range& r,
-                                        Shape shape) {
-  using VecN = Eigen::Matrix<double, N, 1>;
-  if (shape == Shape::ScalarOrVector && j.is_number()) return VecN::Constant(read_number(j, path, r));
-  if (!j.is_array() || j.size() != static_cast<std::size_t>(N))
-    fail(path, std::string(shape == Shape::ScalarOrVector ? "expected a number or " : "expected ") +
-                   std::to_string(N) + " numbers" + got(j));
-  VecN v;
-  for (int i = 0; i < N; ++i) v[i] = read_number(j[static_cast<std::size_t>(i)], index_path(path, i), r);
-  return v;
-}
-
-// A direction: 3 numbers, normalised here; a zero vector has no direction.
-Vec3 read_direction(const json& j, const std::string& path) {
-  Vec3 v = read_vector<3>(j, path, kAnyNumber, Shape::Vector);
-  const double norm = v.norm();
-  if (!(norm > 1e-9)) fail(path, "expected a non-zero vector, got " + fmt_vector(v));
-  // vectors that are unit already stay bit-exact (so that to_json -> from_json is exact)
-  if (std::abs(norm - 1.0) > 1e-12) v /= norm;
-  return v;
-}
-
-template <class E, std::size_t N>
-E read_enum(const json& j, const std::string& path, const EnumNames<E, N>& names) {
-  if (j.is_string())
-    for (const auto& n : names)
-      if (j.get_ref<const std::string&>() == n.name) return n.value;
-  fail(path, expected_one_of(names) + got(j));
-}
-
-// ---- "did you mean" ----------------------------------------------------------------------
-
-std::size_t edit_distance(std::string_view a, std::string_view b) {  // Levenshtein, ignoring case
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t k = 0; k <= b.size(); ++k) row[k] = k;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t k = 1; k <= b.size(); ++k) {
-      const bool same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
-                        std::tolower(static_cast<unsigned char>(b[k - 1]));
-      const std::size_t next = std::min({row[k] + 1, row[k - 1] + 1, diag + (same ? 0 : 1)});
-      diag = row[k];
-      row[k] = next;
-    }
-  }
-  return row[b.size()];
-}
-
-std::string unknown_key_message(const std::string& key, const std::vector<std::string>& known) {
-  const std::string* best = nullptr;
-  std::size_t best_distance = 0;
-  for (const std::string& k : known) {
-    const std::size_t d = edit_distance(key, k);
-    if (!best || d < best_distance) best = &k, best_distance = d;
-  }
-  const std::size_t limit = std::min<std::size_t>(3, 1 + key.size() / 4);
-  if (best && best_distance <= limit) return "unknown key (did you mean \"" + *best + "\"?)";
-  std::string list;
-  std::set<std::string_view> listed;
-  for (const std::string& k : known)
-    if (listed.insert(k).second) list += (list.empty() ? "" : ", ") + k;
-  return "unknown key (expected one of: " + list + ")";
+Eigen::Matrix<double, N, 1> read_vector(const json& j, const std::string& path, const Range& r, Shape shape) {
+  return config_json::read_vector<N>(j, path, r, shape == Shape::ScalarOrVector);
 }
 
 // ---- the three visitors ------------------------------------------------------------------
@@ -723,7 +527,7 @@ Result<nlohmann::json> parse_json_text(const std::string& text, const std::strin
       duplicates.on_event(event, parsed);
       return true;
     });
-  } catch (const ConfigError& e) {
+  } catch (const Error& e) {
     return R::failure(join_message(source, e));
   } catch (const json::parse_error& e) {
     // e.byte: 1-based index of the last character read (the offending one)
@@ -778,7 +582,7 @@ Result<VehicleParams> vehicle_params_from_json(const nlohmann::json& j, const st
     p.rotors = rotor_layout(p.layout, p.arm_length_m);
     check_vehicle(p);
     return p;
-  } catch (const ConfigError& e) {
+  } catch (const Error& e) {
     return R::failure(join_message(source, e));
   } catch (const std::exception& e) {
     return R::failure(join_message(source, {"", std::string("internal error: ") + e.what()}));
@@ -802,7 +606,7 @@ std::string validate_vehicle_params(const VehicleParams& p) {
   try {
     check_vehicle(p);
     return "";
-  } catch (const ConfigError& e) {
+  } catch (const Error& e) {
     return join_message("", e);
   } catch (const std::exception& e) {
     return std::string("internal error: ") + e.what();

@@ -454,7 +454,7 @@ std::vector<Malformed> malformed_cases() {
       {"zero mass", R"({"mass_kg": 0})", "$F: mass_kg: expected > 0, got 0"},
       {"absurd magnitude", R"({"mass_kg": 1e300})", "$F: mass_kg: expected <= 1e+06, got 1e+300"},
       {"zero normal", R"({"ring": {"sensors": [{"position_B_m": [0.34, 0, 0], "normal_B": [0, 0, 0]}]}})",
-       "$F: ring.sensors[0].normal_B: expected a non-zero vector, got [0.0, 0.0, 0.0]"},
+       "$F: ring.sensors[0].normal_B: expected a non-zero vector, got [0, 0, 0]"},
       {"missing normal", R"({"ring": {"sensors": [{"position_B_m": [0.34, 0, 0]}]}})",
        R"($F: ring.sensors[0]: missing required key "normal_B")"},
       {"too many sensors", ring_with(17), "$F: ring.sensors: expected 1 to 16 sensors, got 17"},
@@ -476,12 +476,12 @@ std::vector<Malformed> malformed_cases() {
       {"tilt beyond 90 degrees", R"({"tracker": {"max_tilt_rad": 2}})",
        "$F: tracker.max_tilt_rad: expected < 1.5708, got 2"},
       {"control rate too low", R"({"control_rate_Hz": 5})", "$F: control_rate_Hz: expected >= 10, got 5"},
-      {"control rate too high", R"({"control_rate_Hz": 2e4})", "$F: control_rate_Hz: expected <= 10000, got 20000.0"},
+      {"control rate too high", R"({"control_rate_Hz": 2e4})", "$F: control_rate_Hz: expected <= 10000, got 20000"},
       // consistency
       {"geofence inverted", R"({"admittance": {"geofence": {"min_W_m": [-5, -5, 0], "max_W_m": [-6, 5, 4]}}})",
-       "$F: admittance.geofence.max_W_m[0]: expected > min_W_m[0] (-5.0), got -6.0"},
+       "$F: admittance.geofence.max_W_m[0]: expected > min_W_m[0] (-5), got -6"},
       {"motor speeds inverted", R"({"rotors": {"omega_min_radps": 900, "omega_max_radps": 100}})",
-       "$F: rotors.omega_max_radps: expected > omega_min_radps (900.0), got 100.0"},
+       "$F: rotors.omega_max_radps: expected > omega_min_radps (900), got 100"},
       {"cannot lift itself", R"({"rotors": {"k_f_N_per_radps2": 1e-6}})",
        "$F: rotors.omega_max_radps: expected a full thrust 4*k_f*omega_max^2 above the weight m*g = 15.696 N, "
        "got 3.24 N"},
@@ -557,14 +557,14 @@ TEST(VehicleParamsJson, ValidateChecksACompleteStruct) {
   {
     VehicleParams p = good;
     p.ring.sensors[4].normal_B = Vec3(2.0, 0.0, 0.0);  // the struct is not normalised for you
-    EXPECT_EQ(validate_vehicle_params(p), "ring.sensors[4].normal_B: expected a unit vector, got [2.0, 0.0, 0.0]");
+    EXPECT_EQ(validate_vehicle_params(p), "ring.sensors[4].normal_B: expected a unit vector, got [2, 0, 0]");
   }
   {
     VehicleParams p = good;
     p.arm_length_m = 0.3;  // rotors not re-derived
     EXPECT_EQ(validate_vehicle_params(p),
               "rotors: expected the rotors of rotors.layout and rotors.arm_length_m (rotor_layout()), got rotor 0 "
-              "at [0.1767766952966369, 0.17677669529663687, 0.0]");
+              "at [0.1767766952966369, 0.17677669529663687, 0]");
     p.rotors = rotor_layout(p.layout, p.arm_length_m);
     EXPECT_EQ(validate_vehicle_params(p), "");
   }
