@@ -1023,14 +1023,7 @@ Scenario read_scenario(const json& j, const std::string& source, const std::stri
 // ---- public API -----------------------------------------------------------------------------------
 
 Result<Scenario> scenario_from_json(const nlohmann::json& j, const std::string& source, const std::string& base_dir) {
-  using R = Result<Scenario>;
-  try {
-    return read_scenario(j, source, base_dir);
-  } catch (const Error& e) {
-    return R::failure(join_message(source, e));
-  } catch (const std::exception& e) {
-    return R::failure(join_message(source, {"", std::string("internal error: ") + e.what()}));
-  }
+  return read_or_fail(source, [&] { return read_scenario(j, source, base_dir); });
 }
 
 Result<Scenario> load_scenario(const std::string& path) {

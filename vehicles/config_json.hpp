@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "vehicles/linalg.hpp"
+#include "vehicles/result.hpp"
 
 namespace phui::config_json {
 
@@ -39,6 +40,20 @@ struct Error {
 
 // "<source>: <path>: <what>", leaving out empty parts
 std::string join_message(const std::string& source, const Error& e);
+
+// read() with its errors caught: an Error becomes the failure "<source>: <path>: <what>",
+// any other exception "<source>: internal error: <what>". Never throws.
+template <class F>
+auto read_or_fail(const std::string& source, F&& read) -> Result<decltype(read())> {
+  using R = Result<decltype(read())>;
+  try {
+    return read();
+  } catch (const Error& e) {
+    return R::failure(join_message(source, e));
+  } catch (const std::exception& e) {
+    return R::failure(join_message(source, {"", std::string("internal error: ") + e.what()}));
+  }
+}
 
 // "path[i]"
 std::string index_path(const std::string& path, std::size_t i);

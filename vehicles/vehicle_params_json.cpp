@@ -574,19 +574,14 @@ Result<nlohmann::json> read_json_file(const std::string& path) {
 
 Result<VehicleParams> vehicle_params_from_json(const nlohmann::json& j, const std::string& source,
                                                const VehicleParams& base) {
-  using R = Result<VehicleParams>;
-  try {
+  return read_or_fail(source, [&] {
     VehicleParams p = base;
     Reader reader;
     reader.in_object(j, "", [&] { visit_vehicle(reader, p); });
     p.rotors = rotor_layout(p.layout, p.arm_length_m);
     check_vehicle(p);
     return p;
-  } catch (const Error& e) {
-    return R::failure(join_message(source, e));
-  } catch (const std::exception& e) {
-    return R::failure(join_message(source, {"", std::string("internal error: ") + e.what()}));
-  }
+  });
 }
 
 Result<VehicleParams> load_vehicle_params(const std::string& path) {
