@@ -627,11 +627,7 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
   truth.R_WB = def.R_WB;
   truth.omega_B_radps = def.omega_B_radps;
   truth.pose_valid = true;
-  if (def.sensors.mode == SensorMode::Simulated) {
-    s.estimator->on_pose(PoseSample{t_now, def.p_W_m, def.R_WB});
-  } else {
-    s.estimator->on_truth(truth);
-  }
+  s.estimator->start_at(truth);  // simulated sensors: filters at the known state; else pass-through
 
   // snapshot at t_now
   VehicleSnapshot& sn = s.snap;

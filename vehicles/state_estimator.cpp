@@ -92,6 +92,7 @@ std::string validate_state_estimator_params(const StateEstimatorParams& p) {
       {"estimator.pose_position_sigma_m", p.pose_position_sigma_m, true},
       {"estimator.pose_attitude_sigma_rad", p.pose_attitude_sigma_rad, true},
       {"estimator.init_velocity_sigma_mps", p.init_velocity_sigma_mps, true},
+      {"estimator.known_velocity_sigma_mps", p.known_velocity_sigma_mps, true},
       {"estimator.init_accel_bias_sigma_mps2", p.init_accel_bias_sigma_mps2, false},
       {"estimator.init_gyro_bias_sigma_radps", p.init_gyro_bias_sigma_radps, false},
       {"estimator.max_pose_delay_s", p.max_pose_delay_s, false},
@@ -454,28 +455,11 @@ void StateEstimator::on_pose(const PoseSample& s) {
   const double newest = have_imu_ ? std::max(core_.t, last_imu_.t_s) : core_.t;
 
   if (!initialized_) {
-    // first pose: p and R from it, v = 0, biases 0; IMU samples up to it are dropped
+    // first pose: p and R from it, v = 0, biases 0
     const double t0 = params_.compensate_latency || !have_imu_ ? s.t_s : std::max(s.t_s, last_imu_.t_s);
-    Input prev;
-    while (buf_size_ > 0 && buf(0).t_s <= t0 + kTimeEps_s) {
-      if (t0 - buf(0).t_s <= hot_.imu_timeout_s) prev = input_of(buf(0));
-      buf_head_ = (buf_head_ + 1) % kEstimatorImuBuffer;
-      --buf_size_;
-    }
-    core_ = Core{};
-    core_.t = t0;
-    core_.p = s.p_W_m;
-    core_.R = orthonormalized(s.R_WB);
-    core_.u = prev;
-    const double sp = params_.pose_position_sigma_m, sv = params_.init_velocity_sigma_mps;
-    const double sb = params_.init_accel_bias_sigma_mps2;
-    core_.P_t.diagonal() << sp * sp, sp * sp, sp * sp, sv * sv, sv * sv, sv * sv, sb * sb, sb * sb, sb * sb;
-    const double sr = params_.pose_attitude_sigma_rad, sg = params_.init_gyro_bias_sigma_radps;
-    core_.P_r.diagonal() << sr * sr, sr * sr, sr * sr, sg * sg, sg * sg, sg * sg;
-    initialized_ = true;
+    initialize(t0, s.p_W_m, Vec3::Zero(), s.R_WB, params_.init_velocity_sigma_mps);
     last_pose_t_s_ = s.t_s;
     ++stats_.pose_accepted;
-    recompute_output();
     return;
   }
 
@@ -488,6 +472,42 @@ void StateEstimator::on_pose(const PoseSample& s) {
   update_core(s);
   last_pose_t_s_ = std::max(last_pose_t_s_, s.t_s);
   ++stats_.pose_accepted;
+  recompute_output();
+}
+
+void StateEstimator::start_at(const StateEstimate& known) {
+  if (hot_.mode == EstimatorMode::PassThrough) {
+    on_truth(known);
+    return;
+  }
+  if (!std::isfinite(known.t_s) || !plausible(known.p_W_m) || !plausible(known.v_W_mps) || !is_rotation(known.R_WB)) {
+    ++stats_.pose_rejected_bad;
+    return;
+  }
+  initialize(known.t_s, known.p_W_m, known.v_W_mps, known.R_WB, params_.known_velocity_sigma_mps);
+  last_pose_t_s_ = known.t_s;
+}
+
+void StateEstimator::initialize(double t0, const Vec3& p_W_m, const Vec3& v_W_mps, const Mat3& R_WB,
+                                double sigma_v_mps) {
+  Input prev;  // the newest IMU sample at or before t0 (if recent): the core's input at t0
+  while (buf_size_ > 0 && buf(0).t_s <= t0 + kTimeEps_s) {
+    if (t0 - buf(0).t_s <= hot_.imu_timeout_s) prev = input_of(buf(0));
+    buf_head_ = (buf_head_ + 1) % kEstimatorImuBuffer;
+    --buf_size_;
+  }
+  core_ = Core{};
+  core_.t = t0;
+  core_.p = p_W_m;
+  core_.v = v_W_mps;
+  core_.R = orthonormalized(R_WB);
+  core_.u = prev;
+  const double sp = params_.pose_position_sigma_m, sv = sigma_v_mps;
+  const double sb = params_.init_accel_bias_sigma_mps2;
+  core_.P_t.diagonal() << sp * sp, sp * sp, sp * sp, sv * sv, sv * sv, sv * sv, sb * sb, sb * sb, sb * sb;
+  const double sr = params_.pose_attitude_sigma_rad, sg = params_.init_gyro_bias_sigma_radps;
+  core_.P_r.diagonal() << sr * sr, sr * sr, sr * sr, sg * sg, sg * sg, sg * sg;
+  initialized_ = true;
   recompute_output();
 }
 

@@ -76,6 +76,10 @@ struct StateEstimatorParams {
 
   // uncertainty at initialisation (first pose: p, R from the pose, v = 0, biases 0)
   double init_velocity_sigma_mps = 1.0;
+  // … and when started at a known state (start_at: p, v, R known, biases 0). Small, so that
+  // the first poses do not turn their noise into velocity: with σ_v = 1 m/s a pose 1 ms
+  // after the start moves v by K_v·y ≈ (σ_v² dt / 2σ_p²)·σ_p ≈ 0.3 m/s per axis.
+  double known_velocity_sigma_mps = 0.01;
   double init_accel_bias_sigma_mps2 = 0.2;
   double init_gyro_bias_sigma_radps = 0.02;
 
@@ -140,6 +144,11 @@ class StateEstimator {
   void on_pose(const PoseSample& s);
   // PassThrough mode only (ignored in Filter mode): the true state at truth.t_s.
   void on_truth(const StateEstimate& truth);
+  // Starts at a known state (a simulation's initial condition, an on-ground start): p, v,
+  // R from `known` at known.t_s, biases 0; σ of a pose for p and R, known_velocity_sigma_mps
+  // for v. Replaces any earlier state; buffered IMU samples up to known.t_s are dropped.
+  // PassThrough: the same as on_truth.
+  void start_at(const StateEstimate& known);
 
   // The estimate at time t (normally "now"): the newest state, predicted forward with the
   // last IMU sample by at most max_extrapolation_s (never backwards). Never NaN.
@@ -186,6 +195,9 @@ class StateEstimator {
     Mat3 R_start = Mat3::Identity();  // R_0: the attitude where the first IMU interval began
     Mat3 dtR_sum = Mat3::Zero();      // Σ dt_k R_k
   };
+  // (time, mean, velocity σ) => initialised core and output; IMU samples up to t0 dropped
+  void initialize(double t0, const Vec3& p_W_m, const Vec3& v_W_mps, const Mat3& R_WB, double sigma_v_mps);
+
   struct Core {  // the delayed filter: mean at time t, covariance at t − pending.T
     // read for every IMU sample (the output's propagation uses the biases)
     double t = 0.0;

@@ -3,8 +3,10 @@
 // nominal-model definition, determinism by hash.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "engine/world.hpp"
@@ -467,6 +469,44 @@ TEST(WorldPhysics, StackControlledVehicleHoldsItsSetpoint) {
   EXPECT_LT((s.p_W_m - Vec3(0.0, 0.0, 1.0)).norm(), 1e-3);
   EXPECT_LT(s.telemetry.residual.head<3>().norm(), 0.05) << "residual ≈ 0 without external force";
   EXPECT_EQ(s.telemetry.flags & kFlagBadMeasurement, 0u);
+}
+
+// With simulated sensors the estimator starts at the known initial state (start_at), so
+// the first motion-capture poses do not turn their noise into a velocity jump, and the
+// stack does not answer one with a burst of saturated rotor commands (before start_at, the
+// first pose moved v̂ by ~0.3 m/s and about one vehicle in eleven saturated its mixer for a
+// few ticks). Bound: the accelerometer's turn-on bias (σ 0.1 m/s², up to 0.4 at 4σ) over
+// the ~50 ms the filter takes to find it (0.02 m/s), plus 4× its steady-state velocity σ
+// (~4 mm/s): 0.05 m/s per axis.
+TEST(WorldPhysics, SimulatedSensorsStartWithoutATransient) {
+  World w;
+  std::vector<VehicleId> ids;
+  for (int i = 0; i < 32; ++i) {  // 32 noise streams
+    VehicleDef d;
+    d.name = "uav" + std::to_string(i);
+    d.p_W_m = Vec3(1.5 * (i % 8), 1.5 * (i / 8), 1.5);
+    d.trajectory.position_W_m = d.p_W_m;
+    d.sensors.mode = SensorMode::Simulated;
+    const auto id = w.add_vehicle(d);
+    ASSERT_TRUE(id) << id.error();
+    ids.push_back(id.value());
+  }
+  double max_v_err = 0.0;
+  int saturated_ticks = 0, ticks = 0;
+  for (int k = 0; k < 500; ++k) {
+    w.step();
+    for (const VehicleId id : ids) {
+      const VehicleSnapshot& s = w.vehicle(id);
+      if (!s.control_tick) continue;
+      ++ticks;
+      ASSERT_TRUE(s.measurement.pose_valid);
+      max_v_err = std::max(max_v_err, (s.measurement.v_W_mps - s.v_W_mps).cwiseAbs().maxCoeff());
+      saturated_ticks += (s.telemetry.flags & kFlagMixerSaturated) != 0;
+    }
+  }
+  EXPECT_EQ(ticks, 32 * 250);
+  EXPECT_LT(max_v_err, 0.05);
+  EXPECT_EQ(saturated_ticks, 0);
 }
 
 TEST(WorldPhysics, ControlRateMustBeAnIntegerNumberOfPhysicsSteps) {

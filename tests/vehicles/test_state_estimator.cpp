@@ -16,6 +16,7 @@
 // (test_vehicles does not link the engine; engine/rng.hpp is header-only).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <deque>
@@ -111,6 +112,7 @@ struct Sensors {
 
 struct RunStats {
   Vec3 rms_p = Vec3::Zero(), rms_v = Vec3::Zero(), rms_w = Vec3::Zero();
+  double max_v = 0.0;                // largest velocity error on any axis
   double rms_angle = 0.0;            // |Log(Rᵀ R̂)| RMS (3 axes together)
   Vec3 rms_F = Vec3::Zero();         // m·K_I high-pass of e_v: observer force noise, N
   Vec3 rms_tau = Vec3::Zero();       // I·K_I high-pass of e_ω: observer torque noise, N·m
@@ -153,6 +155,7 @@ RunStats run(StateEstimator& est, const SimConfig& cfg, double T, double t_score
     }
     st.rms_p += ep.cwiseAbs2();
     st.rms_v += ev.cwiseAbs2();
+    st.max_v = std::max(st.max_v, ev.cwiseAbs().maxCoeff());
     st.rms_w += ew.cwiseAbs2();
     st.rms_angle += std::pow(angle_between(x.R, e.R_WB), 2);
     // residual observer with a perfect model sees only the estimation error:
@@ -340,6 +343,49 @@ TEST(StateEstimator, NoiseFreeFilterConvergesToTruth) {
   // with zero bias in the sensors the bias states stay near zero
   EXPECT_LT(est.estimate(20.0).gyro_bias_B_radps.norm(), 1e-6);
   EXPECT_LT(est.estimate(20.0).accel_bias_B_mps2.norm(), 1e-5);
+}
+
+// start_at: the filters begin at a known state (as a simulation's initial condition). With
+// v known to σ_v = known_velocity_sigma_mps the first poses cannot move v by more than the
+// sensors justify. Bound on the largest error over the first 0.2 s: the unknown
+// accelerometer bias (|b_a| = 0.14 m/s² here) integrates to ≤ 0.03 m/s before the filter
+// has found it, plus 4× the steady-state σ_v (theory(), ~4 mm/s). With σ_v = 1 m/s instead,
+// the pose 8 ms after the start turns its position noise into velocity with the gain
+// K_v = σ_v² dt / (2σ_p² + σ_v² dt²) ≈ 120 s⁻¹: σ_p = 0.5 mm gives ≈ 0.06 m/s per axis
+// (1σ; the largest of 3 axes and several poses is more), however well v was known.
+TEST(StateEstimator, StartAtAKnownStateKeepsPoseNoiseOutOfTheVelocity) {
+  auto max_v_error_after_start = [](double sigma_v_mps) {
+    StateEstimatorParams p;
+    p.known_velocity_sigma_mps = sigma_v_mps;
+    StateEstimator est(p);
+    const Truth x0 = trajectory(0.0);
+    StateEstimate known;
+    known.t_s = 0.0;
+    known.p_W_m = x0.p;
+    known.v_W_mps = x0.v;
+    known.R_WB = x0.R;
+    known.pose_valid = true;
+    est.start_at(known);
+    EXPECT_TRUE(est.initialized());
+    EXPECT_EQ(est.estimate(0.0).v_W_mps, x0.v);
+    EXPECT_LE(est.velocity_sigma_mps().maxCoeff(), sigma_v_mps * (1.0 + 1e-12));
+    SimConfig cfg;
+    return run(est, cfg, 0.2, 0.0).max_v;
+  };
+  const double known = max_v_error_after_start(StateEstimatorParams{}.known_velocity_sigma_mps);
+  const double loose = max_v_error_after_start(1.0);
+  std::printf("[ start_at ] largest v error over the first 0.2 s: %.4f m/s (sigma_v 0.01), %.4f m/s (sigma_v 1)\n",
+              known, loose);
+  EXPECT_LT(known, 0.03 + 4.0 * theory(StateEstimatorParams{}).sigma_v);
+  EXPECT_GT(loose, 0.06);
+
+  // bad input is rejected and counted; the estimator stays uninitialised
+  StateEstimator est;
+  StateEstimate bad;
+  bad.v_W_mps = Vec3(std::nan(""), 0.0, 0.0);
+  est.start_at(bad);
+  EXPECT_FALSE(est.initialized());
+  EXPECT_EQ(est.stats().pose_rejected_bad, 1);
 }
 
 TEST(StateEstimator, RejectsBadSamplesAndNeverReturnsNaN) {
