@@ -18,6 +18,9 @@ constexpr double kGrabSpeed_mps = 0.15;
 constexpr double kGrabGap_m = 0.002;            // the grab stops this short of touching
 constexpr double kGrabCloseDistance_m = 0.001;  // ... and closes within this of that point
 constexpr double kEase_s = 0.1;                // the target slows down within ~this of its goal
+constexpr double kClearanceMargin_m = 0.08;    // the way round a vehicle: this outside its extent
+constexpr double kArcStep_rad = 0.3;           // ... heading at most this far round at a time
+constexpr double kAroundSpeed_mps = 0.75;      // ... at most this fast (the hand trails its target)
 
 Vec3 clamp_norm(const Vec3& v, double max_norm) {
   const double n = v.norm();
@@ -25,6 +28,37 @@ Vec3 clamp_norm(const Vec3& v, double max_norm) {
 }
 
 }  // namespace
+
+WayAround way_around_vehicle(const Vec3& x_h, const Vec3& goal, const Vec3& c_W, double keep_out_m) {
+  using Vec2 = Eigen::Vector2d;
+  if (!(keep_out_m > 0.0)) return {goal, false};
+  const Vec2 h(x_h.x() - c_W.x(), x_h.y() - c_W.y());
+  const Vec2 g(goal.x() - c_W.x(), goal.y() - c_W.y());
+  // a goal inside the keep-out circle (a point on the body, above or below it) cannot be
+  // reached round the side; neither can one seen from directly above the centre
+  if (g.norm() < keep_out_m - 1e-9 || h.norm() < 1e-9) return {goal, false};
+  // the straight way: its closest approach to the centre, seen from above
+  const Vec2 hg = g - h;
+  const double L2 = hg.squaredNorm();
+  const double s = L2 > 0.0 ? std::clamp(-h.dot(hg) / L2, 0.0, 1.0) : 0.0;
+  // (with half the margin to spare, as the hand cuts corners behind its target; never more
+  // than the goal's own distance, so that a way straight in to a goal near the surface stays straight)
+  const double clear = std::min(keep_out_m + 0.5 * kClearanceMargin_m, g.norm());
+  if ((h + s * hg).norm() >= clear - 1e-9) return {goal, false};
+  const double R = keep_out_m + kClearanceMargin_m;
+  const bool near = h.norm() < R + kClearanceMargin_m;
+  const Vec2 u = h.normalized();
+  // out first while inside the inner half of the margin (the hand trails its target, so
+  // it may run a little inside the circle: that is not a reason to stop going round)
+  if (h.norm() < keep_out_m + 0.5 * kClearanceMargin_m) {
+    return {Vec3(c_W.x() + R * u.x(), c_W.y() + R * u.y(), x_h.z()), near};
+  }
+  // round the circle toward the goal's side, the shorter way
+  const double to_goal = std::atan2(u.x() * g.y() - u.y() * g.x(), u.dot(g));
+  const double a = std::clamp(to_goal, -kArcStep_rad, kArcStep_rad);
+  const Vec2 w(std::cos(a) * u.x() - std::sin(a) * u.y(), std::sin(a) * u.x() + std::cos(a) * u.y());
+  return {Vec3(c_W.x() + R * w.x(), c_W.y() + R * w.y(), goal.z()), near};
+}
 
 const char* to_string(AvatarPhase p) {
   switch (p) {
@@ -169,6 +203,11 @@ void Avatar::contact_in_W(const AvatarVehicleView& view, Vec3& h_W, Vec3& d_W, V
   }
 }
 
+WayAround Avatar::way_around(const Vec3& x_h, const Vec3& goal, const AvatarVehicleView& view) const {
+  if (!spec_.vehicle_relative || !view.present) return {goal, false};
+  return way_around_vehicle(x_h, goal, view.p_W_m, spec_.clearance_radius_m + def_.hand_radius_m);
+}
+
 void Avatar::track(const Vec3& goal, const Vec3& v_goal, double speed_mps) {
   // target moves with the goal (feed-forward) and closes the gap at min(speed, gap/τ)
   x_t_ += v_goal * dt_;
@@ -218,7 +257,8 @@ GripForce Avatar::pre_step(double t_s, const AvatarVehicleView& view) {
       const double standoff =
           action_.kind == AvatarActionKind::Impact ? kImpactStandoff_m : def_.standoff_m;
       const Vec3 goal = h - d * standoff;
-      track(goal, vh, vmax);
+      const WayAround way = way_around(x_h, goal, view);
+      track(way.point_W_m, vh, way.near ? std::min(vmax, kAroundSpeed_mps) : vmax);
       const bool arrived =
           (x_h - goal).norm() < kArriveDistance_m && (v_h - vh).norm() < kArriveSpeed_mps;
       if (arrived || t_in_phase >= def_.approach_timeout_s) {
@@ -315,9 +355,17 @@ GripForce Avatar::pre_step(double t_s, const AvatarVehicleView& view) {
     }
 
     case AvatarPhase::Return:
-      track(def_.home_W_m, Vec3::Zero(), vmax);
+    {
+      // home, round the vehicle if it is in the way (moving with it while going round)
+      const WayAround way = way_around(x_h, def_.home_W_m, view);
+      if (way.near) {
+        track(way.point_W_m, view.v_W_mps, std::min(vmax, kAroundSpeed_mps));
+      } else {
+        track(way.point_W_m, Vec3::Zero(), vmax);
+      }
       if ((x_h - def_.home_W_m).norm() < kArriveDistance_m) finish(t_s);
       break;
+    }
   }
 
   // arm: F = K (x_t − x) + D (v_t − v), capped

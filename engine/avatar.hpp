@@ -23,6 +23,11 @@
 // The hand touches when its centre is at h = c − d (r_tube + r_hand).
 //   Reach:  the target moves at max_hand_speed_mps toward h − d·standoff (following the
 //           vehicle); arrives when within 1 cm and 0.2 m/s of it (or approach_timeout_s).
+//           When the straight way there passes over the vehicle (closer to its centre than
+//           clearance_radius_m + hand radius, seen from above), the target goes round it
+//           instead, at most 0.75 m/s on a circle 8 cm outside that, as a person walks a
+//           hand round to the far side of a ring (way_around_vehicle). Return does the
+//           same on its way home.
 //   Press:  target h + d·F/K, so the steady contact force is ≈ F (spring offset F/K).
 //           follow: recomputed from the vehicle pose every step (target velocity = the
 //           ring point's velocity, so damping does not brake the follow);
@@ -72,6 +77,18 @@ struct AvatarVehicleView {
   Vec3 omega_W_radps = Vec3::Zero();
 };
 
+// (hand, goal, vehicle centre c_W, keep-out radius) => where the hand heads now: the goal
+// when the straight way there stays keep_out_m from c_W seen from above (or the goal is
+// inside that circle); else a point on the circle 8 cm outside it: straight out to it
+// first (while within 4 cm of the keep-out circle), then round it toward the goal's side,
+// at most 0.3 rad ahead at a time. `near`: the hand is at the circle (within 8 cm of it),
+// where it goes round at most kAroundSpeed (0.75 m/s) and moves with the vehicle.
+struct WayAround {
+  Vec3 point_W_m;
+  bool near = false;
+};
+WayAround way_around_vehicle(const Vec3& x_h, const Vec3& goal, const Vec3& c_W, double keep_out_m);
+
 // A contact resolved by the World when an action starts: point c and push direction d,
 // in B of the vehicle (vehicle_relative) or in W.
 struct AvatarContactSpec {
@@ -79,6 +96,9 @@ struct AvatarContactSpec {
   Vec3 c = Vec3::Zero();
   Vec3 d = -Vec3::UnitX();
   double surface_offset_m = 0.0;  // distance from c to the surface along −d (tube radius)
+  // the vehicle's extent around its p_W seen from above (ring radius + tube radius): the
+  // hand goes around it, not through it, on its way to the contact and home; 0: straight
+  double clearance_radius_m = 0.0;
 };
 
 // Force of the grip spring this step (Pull).
@@ -148,6 +168,8 @@ class Avatar {
   void contact_in_W(const AvatarVehicleView& view, Vec3& h_W, Vec3& d_W, Vec3& v_h_W) const;
   // moves the target toward `goal` (moving at v_goal) at most max speed; sets x_t_, v_t_
   void track(const Vec3& goal, const Vec3& v_goal, double speed_mps);
+  // where to head for `goal` now: way_around_vehicle of the action's vehicle, or the goal
+  WayAround way_around(const Vec3& x_h, const Vec3& goal, const AvatarVehicleView& view) const;
 
   AvatarDef def_;
   double dt_ = 0.001;

@@ -1148,6 +1148,9 @@ void World::pre_update() {
         spec.d = -u;
         spec.surface_offset_m = v->plant->params().ring.tube_radius_m;
       }
+      if (v && spec.vehicle_relative) {
+        spec.clearance_radius_m = v->plant->params().ring.radius_m + v->plant->params().ring.tube_radius_m;
+      }
       // the vehicle the hand works on (Release/Retreat keep it: Release backs off from it;
       // a PushPoint without follow is a fixed point in W, but its contacts still count)
       if (act.kind != AvatarActionKind::Release && act.kind != AvatarActionKind::Retreat) {

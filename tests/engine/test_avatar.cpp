@@ -2,9 +2,11 @@
 // the arm's force cap, two hands at once, and the event stream of a push.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
+#include "engine/avatar.hpp"
 #include "engine/world.hpp"
 #include "vehicles/vehicle_params.hpp"
 
@@ -238,6 +240,100 @@ TEST(Avatar, PullOutwardPressesTheFarSide) {
   // mean pull within the impedance model's reach of 2 N (the vehicle yields toward the hand)
   EXPECT_NEAR(F_out / hold_steps, 2.0, 0.5);
   EXPECT_TRUE(a.gripping == false);
+}
+
+// A push on the far side from where the person stands: the hand goes round the ring, never
+// over it. Before way_around_vehicle it went straight through, hit the ring from outside
+// at the reach speed (~1 m/s, contact forces of tens of N) and dragged it along.
+// Bound: while reaching and going home, the hand's centre stays outside the ring seen
+// from above (ring radius + tube radius + hand radius from the vehicle's centre).
+TEST(Avatar, PushOnTheFarSideGoesRoundTheVehicle) {
+  Scene s;
+  make_scene(s);
+  const AvatarId hand = add_hand(s, "human", Vec3(0.3, -0.9, 1.5));  // in front of s7, not s3
+  AvatarAction push;
+  push.kind = AvatarActionKind::PushSensor;
+  push.vehicle = s.vehicle;
+  push.sensor = 3;  // +y: the far side
+  push.force_N = 2.0;
+  push.duration_s = 1.0;
+  push.follow = true;
+  push.start_s = 0.2;
+  ASSERT_EQ(s.world.act(hand, push), "");
+  AvatarAction back;
+  back.kind = AvatarActionKind::Retreat;
+  back.start_s = 5.0;
+  ASSERT_EQ(s.world.act(hand, back), "");
+  World& w = s.world;
+  const VehicleSnapshot& v = w.vehicle(s.vehicle);
+  const AvatarSnapshot& a = w.avatar(hand);
+  const RingParams& ring = w.vehicle_def(s.vehicle).nominal.ring;
+  const double keep_out = ring.radius_m + ring.tube_radius_m + AvatarDef{}.hand_radius_m;
+  double min_r = 1e9;
+  int contact_steps_on_the_way = 0, s3_steps = 0, other_steps = 0;
+  bool pressed = false, home = false;
+  while (w.time_s() < 8.0) {
+    w.step();
+    const Vec3 rel = a.hand_p_W_m - v.p_W_m;
+    const bool on_the_way = a.phase == AvatarPhase::Reach || a.phase == AvatarPhase::Return;
+    if (on_the_way) {
+      min_r = std::min(min_r, std::hypot(rel.x(), rel.y()));
+      contact_steps_on_the_way += a.in_contact ? 1 : 0;
+    }
+    if (a.phase == AvatarPhase::Press) pressed = true;
+    if (v.ring_reading[2].active) ++s3_steps;
+    for (int i = 0; i < v.n_sensors; ++i) other_steps += (i != 2 && v.ring_reading[i].active) ? 1 : 0;
+    if (pressed && a.phase == AvatarPhase::Idle && w.time_s() > 5.0) {
+      home = (a.hand_p_W_m - Vec3(0.3, -0.9, 1.5)).norm() < 0.02;
+      break;
+    }
+  }
+  EXPECT_TRUE(pressed);
+  EXPECT_TRUE(home);
+  EXPECT_EQ(contact_steps_on_the_way, 0);
+  EXPECT_GT(min_r, keep_out);
+  EXPECT_GT(s3_steps, 800) << "the 1 s press lands on s3";
+  // a neighbour may flicker at the touch: the hand's friction (μ = 0.1) tilts the force
+  // by up to 6°, which gives a neighbour 14 % of it, above its 0.5 N threshold only during
+  // the touch's force spike (~10 N for a few ms), never in the 2 N press itself
+  EXPECT_LT(other_steps, 20);
+}
+
+// way_around_vehicle on its own: straight when the way is clear, out and round otherwise,
+// the shorter way round, and straight to goals it cannot go round to.
+TEST(Avatar, WayAroundVehicleGoesRoundTheShorterSide) {
+  const Vec3 c(1.0, 2.0, 1.5);
+  const double keep = 0.4;
+  // radial approach to a goal outside the circle: straight
+  const Vec3 near_goal = c + Vec3(0.45, 0.0, 0.0);
+  WayAround w = way_around_vehicle(c + Vec3(1.5, 0.0, 0.0), near_goal, c, keep);
+  EXPECT_EQ(w.point_W_m, near_goal);
+  EXPECT_FALSE(w.near);
+  // far side, hand a little on the −y side: round by −y, 0.3 rad at most, on the circle
+  const Vec3 far_goal = c + Vec3(-0.45, 0.0, 0.0);
+  w = way_around_vehicle(c + Vec3(0.5, -0.05, 0.0), far_goal, c, keep);
+  const Vec3 r = w.point_W_m - c;
+  EXPECT_NEAR(std::hypot(r.x(), r.y()), keep + 0.08, 1e-12);
+  EXPECT_LT(r.y(), 0.0);
+  EXPECT_NEAR(std::atan2(r.y(), r.x()), std::atan2(-0.05, 0.5) - 0.3, 1e-12);
+  EXPECT_TRUE(w.near);
+  // … and by +y from the +y side
+  w = way_around_vehicle(c + Vec3(0.5, 0.05, 0.0), far_goal, c, keep);
+  EXPECT_GT((w.point_W_m - c).y(), 0.0);
+  // from far away, toward the circle (not yet near it)
+  w = way_around_vehicle(c + Vec3(2.0, -0.1, 0.0), far_goal, c, keep);
+  EXPECT_FALSE(w.near);
+  EXPECT_NEAR(std::hypot((w.point_W_m - c).x(), (w.point_W_m - c).y()), keep + 0.08, 1e-12);
+  // inside the inner half of the margin: straight out first, at the hand's height
+  const Vec3 inside = c + Vec3(0.0, 0.41, 0.1);
+  w = way_around_vehicle(inside, c + Vec3(0.0, -0.45, 0.0), c, keep);
+  EXPECT_NEAR((w.point_W_m - c).x(), 0.0, 1e-12);
+  EXPECT_NEAR((w.point_W_m - c).y(), keep + 0.08, 1e-12);
+  EXPECT_EQ(w.point_W_m.z(), inside.z());
+  // a goal inside the circle (on the body) or no keep-out: the goal itself
+  EXPECT_EQ(way_around_vehicle(c + Vec3(1.0, 0.0, 0.0), c + Vec3(-0.1, 0.0, 0.3), c, keep).point_W_m,
+            c + Vec3(-0.1, 0.0, 0.3));
+  EXPECT_EQ(way_around_vehicle(c + Vec3(1.0, 0.0, 0.0), far_goal, c, 0.0).point_W_m, far_goal);
 }
 
 TEST(Avatar, ArmForceIsCappedAndSoIsTheSteadyContact) {
