@@ -77,8 +77,8 @@ struct StateEstimatorParams {
   // uncertainty at initialisation (first pose: p, R from the pose, v = 0, biases 0)
   double init_velocity_sigma_mps = 1.0;
   // … and when started at a known state (start_at: p, v, R known, biases 0). Small, so that
-  // the first poses do not turn their noise into velocity: with σ_v = 1 m/s a pose 1 ms
-  // after the start moves v by K_v·y ≈ (σ_v² dt / 2σ_p²)·σ_p ≈ 0.3 m/s per axis.
+  // the first poses do not turn their noise into velocity: with σ_v = 1 m/s a pose 1 ms after
+  // the start moves v by K_v·σ_p, K_v = σ_v² dt / (2σ_p² + σ_v² dt²) ≈ 670 /s: 0.3 m/s per axis.
   double known_velocity_sigma_mps = 0.01;
   double init_accel_bias_sigma_mps2 = 0.2;
   double init_gyro_bias_sigma_radps = 0.02;
