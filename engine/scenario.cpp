@@ -115,7 +115,7 @@ class Obj {
   }
   const json& req(const char* key) {
     if (const json* j = opt(key)) return *j;
-    fail(path_, "missing required key \"" + std::string(key) + "\"");
+    fail_missing(j_, path_, key);
   }
   // every key present must have been registered
   void done() const {
@@ -749,7 +749,7 @@ ScriptedAction read_action(const json& j, const std::string& path, const Scenari
     }
   }
   for (const std::string& r : keys->required)
-    if (!o.has(r.c_str())) fail(path, "missing required key \"" + r + "\" (action \"" + enum_name(a.kind, kActionKinds) + "\")");
+    if (!o.has(r.c_str())) fail_missing(j, path, r, " (action \"" + enum_name(a.kind, kActionKinds) + "\")");
 
   const ScenarioVehicle* target = nullptr;
   if (const json* v = o.opt("vehicle")) {

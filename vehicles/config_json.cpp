@@ -127,4 +127,19 @@ std::string unknown_key_message(const std::string& key, const std::vector<std::s
   return "unknown key (expected one of: " + list + ")";
 }
 
+void fail_missing(const json& object, const std::string& object_path, const std::string& key,
+                  const std::string& context) {
+  std::string what = "missing required key \"" + key + "\"" + context;
+  if (object.is_object()) {
+    const std::vector<std::string> wanted{key};
+    for (const auto& item : object.items()) {
+      if (item.key() != key && suggestion(item.key(), wanted)) {
+        what += " (\"" + item.key() + "\" is there: a typo?)";
+        break;
+      }
+    }
+  }
+  fail(object_path, what);
+}
+
 }  // namespace phui::config_json

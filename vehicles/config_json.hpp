@@ -183,4 +183,11 @@ const std::string* suggestion(const std::string& key, const std::vector<std::str
 // "unknown key (did you mean "x"?)" or "unknown key (expected one of: a, b, c)"
 std::string unknown_key_message(const std::string& key, const std::vector<std::string>& known);
 
+// Fails for the required `key` missing from `object` (at `object_path`): "missing required
+// key "vehicles"", with a hint when a key that is there looks like a typo of it
+// ("missing required key "vehicles" ("vehicls" is there: a typo?)"). `context` follows the
+// key ("missing required key "vehicle" (action "push_sensor")").
+[[noreturn]] void fail_missing(const json& object, const std::string& object_path, const std::string& key,
+                               const std::string& context = "");
+
 }  // namespace phui::config_json

@@ -147,7 +147,7 @@ class Reader {
     known_.emplace_back(key);
     const auto it = node_->find(key);
     if (it != node_->end()) return &*it;
-    if (need == Need::Required) fail(path_, "missing required key \"" + std::string(key) + "\"");
+    if (need == Need::Required) fail_missing(*node_, path_, key);
     return nullptr;
   }
   std::string at(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }

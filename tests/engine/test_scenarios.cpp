@@ -185,6 +185,8 @@ TEST(ScenarioLoader, MalformedScenariosFailWithExactMessages) {
       {"t": 3, "action": "retreat"}, {"t": 4, "action": "impact", "vehicle": "uav", "angle_deg": 90}])";
   const std::vector<BadCase> cases = {
       {"missing duration", R"({"vehicles": [{}]})", "missing required key \"duration_s\""},
+      {"required key misspelt", R"({"duration_s": 1, "vehicls": [{}]})",
+       "missing required key \"vehicles\" (\"vehicls\" is there: a typo?)"},
       {"typo at the top", R"({"duration_s": 1, "vehicles": [{}], "telemetry_rate_hz": 10})",
        "telemetry_rate_hz: unknown key (did you mean \"telemetry_rate_Hz\"?)"},
       {"negative duration", R"({"duration_s": -1, "vehicles": [{}]})", "duration_s: expected > 0, got -1"},
@@ -228,6 +230,9 @@ TEST(ScenarioLoader, MalformedScenariosFailWithExactMessages) {
        "avatars[0].script[0].sensor: not used by action \"impact\" (it uses: vehicle, angle_deg, speed_mps)"},
       {"missing action parameter", base_with("", R"([{"script": [{"t": 1, "action": "push_angle", "vehicle": "uav"}]}])"),
        "avatars[0].script[0]: missing required key \"angle_deg\" (action \"push_angle\")"},
+      {"action parameter misspelt",
+       base_with("", R"([{"script": [{"t": 1, "action": "push_angle", "vehicle": "uav", "angle_dg": 90}]}])"),
+       "avatars[0].script[0]: missing required key \"angle_deg\" (action \"push_angle\") (\"angle_dg\" is there: a typo?)"},
       {"script out of order",
        base_with("", R"([{"script": [{"t": 5, "action": "retreat"}, {"t": 2, "action": "retreat"}]}])"),
        "avatars[0].script[1].t: expected >= 5 (the previous action's t; a script is in time order), got 2"},

@@ -457,6 +457,8 @@ std::vector<Malformed> malformed_cases() {
        "$F: ring.sensors[0].normal_B: expected a non-zero vector, got [0, 0, 0]"},
       {"missing normal", R"({"ring": {"sensors": [{"position_B_m": [0.34, 0, 0]}]}})",
        R"($F: ring.sensors[0]: missing required key "normal_B")"},
+      {"required key misspelt", R"({"ring": {"sensors": [{"position_B_m": [0.34, 0, 0], "normal_b": [-1, 0, 0]}]}})",
+       R"($F: ring.sensors[0]: missing required key "normal_B" ("normal_b" is there: a typo?))"},
       {"too many sensors", ring_with(17), "$F: ring.sensors: expected 1 to 16 sensors, got 17"},
       {"no sensors", R"({"ring": {"sensors": []}})", "$F: ring.sensors: expected 1 to 16 sensors, got 0"},
       {"sensors not a list", R"({"ring": {"sensors": {"s1": 1}}})",
