@@ -10,8 +10,7 @@
 //   configs/vehicles/x.json: ring.sensors[3].normal_B: expected 3 numbers, got an array of 2
 //
 // Errors travel as an Error exception inside a loader only: each loader's public functions
-// catch it and return a Result failure or an error string (join_message). Nothing here
-// allocates outside the error paths except the key paths themselves.
+// catch it (read_or_fail) and return a Result failure or an error string (join_message).
 #include <nlohmann/json.hpp>
 
 #include <cmath>
