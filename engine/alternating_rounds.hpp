@@ -17,6 +17,10 @@ class AlternatingRounds {
  public:
   void reserve(int rounds) { ratios_.reserve(static_cast<size_t>(std::max(rounds, 0))); }
 
+  // Steps per side and round for a world of n vehicles: ~50 000 vehicle-steps, at least 100
+  // steps (long enough for the CPU clock's resolution, short next to the VM's drifts).
+  static int steps_per_round(int n_vehicles) { return std::max(100, 50000 / std::max(n_vehicles, 1)); }
+
   // One round of each side; now_s: a clock in seconds (e.g. the thread's or the process's
   // CPU time).
   template <class StepA, class StepB, class Clock>

@@ -563,7 +563,7 @@ const BareComparison& StressRunner::compare_bare(int rounds) {
   for (const VehicleId id : ids_) defs.push_back(world_->vehicle_def(id));
   BareBulletWorld bare(world_->def(), defs);
   const int n = static_cast<int>(defs.size());
-  const int round_steps = std::max(100, 50000 / std::max(n, 1));
+  const int round_steps = AlternatingRounds::steps_per_round(n);
   for (int k = 0; k < round_steps; ++k) bare.step();  // its first steps set up pairs and pools
   world_->set_profiling(0);
   AlternatingRounds timed;  // ours = A, bare = B

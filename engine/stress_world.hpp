@@ -183,10 +183,11 @@ class StressRunner {
   // same bodies (BareBulletWorld: the vehicles' defs, the world's ground, solver and step;
   // hover rotor forces; no ring model, sensors, estimator, stack or avatars). `rounds`
   // (1..kMaxBareComparisonRounds) rounds in turn (engine/alternating_rounds.hpp), each
-  // side max(100, 50 000 / N) steps after one untimed step; the ratio is the median of
-  // the rounds' ratios. The world steps on past its duration with profiling off and the runner's telemetry rows
-  // still read (its cost is the stress world's), the summary's other fields stay as run()
-  // wrote them. Process CPU time: with threads > 1 ours is the sum over the threads.
+  // side AlternatingRounds::steps_per_round(N) steps after one untimed step; the ratio is
+  // the median of the rounds' ratios. The world steps on past its duration with profiling
+  // off and the runner's telemetry rows still read (its cost is the stress world's); the
+  // summary's other fields stay as run() wrote them. Process CPU time: with threads > 1
+  // ours is the sum over the threads.
   const BareComparison& compare_bare(int rounds);
 
   const World& world() const { return *world_; }

@@ -285,7 +285,7 @@ void BM_OursVsBare(benchmark::State& state) {
   BareBullet bare(n);
   w.step_for(0.5);
   for (int k = 0; k < 500; ++k) bare.step();
-  const int round_steps = std::max(100, 50000 / n);
+  const int round_steps = AlternatingRounds::steps_per_round(n);
   AlternatingRounds rounds;  // ours = A, bare = B
   rounds.reserve(static_cast<int>(state.max_iterations));
   for (auto _ : state) rounds.round(round_steps, [&] { w.step(); }, [&] { bare.step(); }, cpu_s);

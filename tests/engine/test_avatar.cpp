@@ -250,7 +250,8 @@ TEST(Avatar, PullOutwardPressesTheFarSide) {
 TEST(Avatar, PushOnTheFarSideGoesRoundTheVehicle) {
   Scene s;
   make_scene(s);
-  const AvatarId hand = add_hand(s, "human", Vec3(0.3, -0.9, 1.5));  // in front of s7, not s3
+  const Vec3 home(0.3, -0.9, 1.5);  // in front of s7, not s3
+  const AvatarId hand = add_hand(s, "human", home);
   AvatarAction push;
   push.kind = AvatarActionKind::PushSensor;
   push.vehicle = s.vehicle;
@@ -271,7 +272,7 @@ TEST(Avatar, PushOnTheFarSideGoesRoundTheVehicle) {
   const double keep_out = ring.radius_m + ring.tube_radius_m + AvatarDef{}.hand_radius_m;
   double min_r = 1e9;
   int contact_steps_on_the_way = 0, s3_steps = 0, other_steps = 0;
-  bool pressed = false, home = false;
+  bool pressed = false, back_home = false;
   while (w.time_s() < 8.0) {
     w.step();
     const Vec3 rel = a.hand_p_W_m - v.p_W_m;
@@ -284,12 +285,12 @@ TEST(Avatar, PushOnTheFarSideGoesRoundTheVehicle) {
     if (v.ring_reading[2].active) ++s3_steps;
     for (int i = 0; i < v.n_sensors; ++i) other_steps += (i != 2 && v.ring_reading[i].active) ? 1 : 0;
     if (pressed && a.phase == AvatarPhase::Idle && w.time_s() > 5.0) {
-      home = (a.hand_p_W_m - Vec3(0.3, -0.9, 1.5)).norm() < 0.02;
+      back_home = (a.hand_p_W_m - home).norm() < 0.02;
       break;
     }
   }
   EXPECT_TRUE(pressed);
-  EXPECT_TRUE(home);
+  EXPECT_TRUE(back_home);
   EXPECT_EQ(contact_steps_on_the_way, 0);
   EXPECT_GT(min_r, keep_out);
   EXPECT_GT(s3_steps, 800) << "the 1 s press lands on s3";
