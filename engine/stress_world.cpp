@@ -318,16 +318,30 @@ Result<Scenario> make_stress_scenario(const StressConfig& c, const Scenario* bas
 
 // ---- runner -----------------------------------------------------------------------------
 
+int stress_snapshot_every(double physics_dt_s, double control_rate_Hz, double telemetry_rate_Hz) {
+  // steps per period of `rate`, or 0 when that is not a whole number of steps
+  auto steps_of = [physics_dt_s](double rate_Hz) -> int64_t {
+    if (!(rate_Hz > 0.0) || !(physics_dt_s > 0.0)) return 0;
+    const double x = 1.0 / (rate_Hz * physics_dt_s);
+    if (!std::isfinite(x) || x > kMaxSnapshotEverySteps) return 0;
+    const int64_t n = std::llround(x);
+    return n >= 1 && std::abs(x - static_cast<double>(n)) < 1e-9 * x ? n : 0;
+  };
+  const int64_t tick = steps_of(control_rate_Hz);
+  const int64_t row = steps_of(telemetry_rate_Hz);
+  if (tick == 0) return 1;
+  if (row > 0 && row % tick == 0) return static_cast<int>(row);  // the rows' steps (all ticks)
+  return static_cast<int>(tick);  // rows on ticks in between: every tick is a snapshot step
+}
+
 struct StressRunner::Track {
   VehicleId id;
   const std::vector<TelemetrySignal>* signals = nullptr;  // the deterministic ones (shared
                                                           // by all vehicles with as many
                                                           // sensors: signal_tables_)
-  int64_t k = 0;
-  double next_s = 0.0;
-  VehicleFailure failure;
-  bool failed = false;
-  int64_t control_ticks = 0;
+  std::string name;
+  int64_t k = 0;        // rows at t = k / telemetry_rate_Hz, k >= 1 (the first at the end of
+  double next_s = 0.0;  // the first period: a snapshot step, whatever snapshot_every_steps)
   uint64_t hash = 0xCBF29CE484222325ull;  // FNV-1a over its telemetry rows
 };
 
@@ -355,6 +369,9 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
   wd.parallel_min_items = c.parallel_min_items;
   wd.reserve_vehicles = std::max<int>(wd.reserve_vehicles, static_cast<int>(sc.vehicles.size()));
   wd.reserve_avatars = std::max<int>(wd.reserve_avatars, static_cast<int>(sc.avatars.size()));
+  const double control_rate_Hz = sc.vehicles.empty() ? 0.0 : sc.vehicles[0].def.nominal.control_rate_Hz;
+  wd.snapshot_every_steps =
+      c.snapshot_every_step ? 1 : stress_snapshot_every(wd.physics_dt_s, control_rate_Hz, c.telemetry_rate_Hz);
   if (std::string e = validate_world_def(wd); !e.empty()) return e;
   world_ = std::make_unique<World>(wd);
   world_->set_profiling(c.profile_every);
@@ -382,7 +399,9 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
         if (!s.wall_clock) table.push_back(std::move(s));
     }
     tr.signals = &table;
-    tr.failure.vehicle = v.def.name;
+    tr.name = v.def.name;
+    tr.k = 1;
+    tr.next_s = 1.0 / c.telemetry_rate_Hz;
     const size_t slot = static_cast<size_t>(id.value().index);
     if (track_of_slot_.size() <= slot) track_of_slot_.resize(slot + 1, -1);
     track_of_slot_[slot] = static_cast<int>(tracks_.size());
@@ -400,6 +419,7 @@ std::string StressRunner::setup(const Scenario& sc, const StressConfig& c) {
   s.seed = wd.seed;
   s.physics_dt_s = wd.physics_dt_s;
   s.control_rate_Hz = sc.vehicles.empty() ? 0.0 : sc.vehicles[0].def.nominal.control_rate_Hz;
+  s.snapshot_every_steps = wd.snapshot_every_steps;
   s.setup_s = wall_now_s() - t0;
   return "";
 }
@@ -441,34 +461,16 @@ void StressRunner::after_step() {
 }
 
 void StressRunner::observe(void* ctx, VehicleId id, const VehicleSnapshot& s) {
-  // (a vehicle's snapshot after its step, on the World's pool) => its failures counted and
-  // the row a recorder at telemetry_rate_Hz would write hashed into its own track
+  // (a vehicle's snapshot after a snapshot step, on the World's pool) => the row a recorder
+  // at telemetry_rate_Hz would write hashed into its own track (its failures are counted by
+  // the World on every tick: World::vehicle_health)
   StressRunner& r = *static_cast<StressRunner*>(ctx);
   if (id.index < 0 || id.index >= static_cast<int>(r.track_of_slot_.size())) return;
   const int ti = r.track_of_slot_[static_cast<size_t>(id.index)];
   if (ti < 0) return;
   Track& tr = r.tracks_[static_cast<size_t>(ti)];
   if (!s.control_tick) return;
-  ++tr.control_ticks;
   const double t = s.t_s;
-  // failures (every control tick)
-  const uint32_t f = s.telemetry.flags;
-  const bool non_finite = !s.p_W_m.allFinite() || !s.v_W_mps.allFinite() || !s.R_WB.allFinite() ||
-                          !std::isfinite(s.command.thrust_N) || !s.telemetry.residual.allFinite();
-  VehicleFailure& vf = tr.failure;
-  // a failure: NaN, bad measurement, split fallback, mixer saturation (tilt limits and
-  // pose dropouts are counted alongside but are not failures on their own)
-  const bool any = non_finite || (f & (kFlagBadMeasurement | kFlagSplitFallback | kFlagMixerSaturated));
-  if (any && !tr.failed) {
-    vf.first_t_s = t;
-    tr.failed = true;
-  }
-  vf.non_finite += non_finite;
-  vf.bad_measurement += (f & kFlagBadMeasurement) != 0;
-  vf.split_fallback += (f & kFlagSplitFallback) != 0;
-  vf.mixer_saturated += (f & kFlagMixerSaturated) != 0;
-  vf.tilt_limited += (f & kFlagTiltLimited) != 0;
-  vf.pose_invalid += (f & kFlagPoseInvalid) != 0;
   if (t < tr.next_s - 1e-9) return;
   for_each_telemetry_value(*tr.signals, s, [&tr](double x) { fnv_word(tr.hash, x); });
   const double period = 1.0 / r.config_.telemetry_rate_Hz;
@@ -540,9 +542,15 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
   // the telemetry hash: the events' hash, then each vehicle's rows in slot order
   uint64_t h = hash_;
   s.control_ticks = 0;
+  s.failures.clear();
   for (Track& tr : tracks_) {
-    if (tr.failed) s.failures.push_back(tr.failure);
-    s.control_ticks += tr.control_ticks;
+    const VehicleHealth& vh = world_->vehicle_health(tr.id);
+    if (vh.failed()) {
+      s.failures.push_back(VehicleFailure{tr.name, vh.non_finite, vh.bad_measurement, vh.split_fallback,
+                                          vh.mixer_saturated, vh.tilt_limited, vh.pose_invalid,
+                                          vh.first_failure_t_s});
+    }
+    s.control_ticks += vh.control_ticks;
     fnv_value(h, tr.hash);
   }
   s.events_dropped = world_->events_dropped();
@@ -622,7 +630,8 @@ nlohmann::json StressSummary::to_json() const {
         {"parallel_min_items", parallel_min_items},
         {"seed", seed},
         {"physics_rate_Hz", physics_dt_s > 0 ? 1.0 / physics_dt_s : 0.0},
-        {"control_rate_Hz", control_rate_Hz}}},
+        {"control_rate_Hz", control_rate_Hz},
+        {"snapshot_every_steps", snapshot_every_steps}}},
       {"sim_s", sim_s},
       {"steps", steps},
       {"speed",

@@ -73,6 +73,9 @@ struct StressConfig {
   double sigma_Npm = 0.5;               // admittance stiffness (pushes are undone)
   double telemetry_rate_Hz = 100.0;     // telemetry stage: rows read per vehicle per second
   int profile_every = 17;               // World::set_profiling (0: no stage times)
+  // snapshots every step instead of at the telemetry rows' steps (stress_snapshot_every):
+  // the same results, at the cost of writing every snapshot every step (measurements)
+  bool snapshot_every_step = false;
   double progress_interval_s = 1.0;     // sim time between progress reports
 };
 
@@ -83,8 +86,16 @@ std::string validate_stress_config(const StressConfig& c);
 // `base`: optional template scenario (see above).
 Result<Scenario> make_stress_scenario(const StressConfig& c, const Scenario* base = nullptr);
 
-// Stack failure counts of one vehicle (from StackTelemetry::flags at control ticks and
-// the state of the snapshot).
+// The WorldDef::snapshot_every_steps the stress runner uses. Its telemetry rows are the
+// snapshots of the first control tick at or after each multiple of the telemetry period,
+// so every step that can be one must be a snapshot step: the steps of the period when they
+// are a multiple of the ticks' (100 Hz rows, 1 kHz physics, 500 Hz stack: 10), else every
+// tick; 1 when the stack's period is not a whole number of steps. The rows, the telemetry
+// hash and every other output are then the same as with 1 (the vehicles tick from step 0).
+int stress_snapshot_every(double physics_dt_s, double control_rate_Hz, double telemetry_rate_Hz);
+
+// Stack failure counts of one vehicle (World::vehicle_health: StackTelemetry::flags of
+// every control tick and the true state).
 struct VehicleFailure {
   std::string vehicle;
   int64_t non_finite = 0;       // ticks with a NaN/inf in the true state or the command
@@ -114,6 +125,7 @@ struct StressSummary {
   int parallel_min_items = 0;           // WorldDef::parallel_min_items
   uint64_t seed = 0;
   double physics_dt_s = 0.0, control_rate_Hz = 0.0;
+  int snapshot_every_steps = 1;         // WorldDef::snapshot_every_steps (stress_snapshot_every)
   double sim_s = 0.0;
   int64_t steps = 0;
   // speed (wall clock: not deterministic)

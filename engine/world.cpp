@@ -184,6 +184,10 @@ std::string validate_world_def(const WorldDef& d) {
     return "world.threads: must be in [1, " + std::to_string(ThreadPool::kMaxThreads) + "] (got " +
            std::to_string(d.threads) + ")";
   }
+  if (d.snapshot_every_steps < 1 || d.snapshot_every_steps > kMaxSnapshotEverySteps) {
+    return "world.snapshot_every_steps: must be in [1, " + std::to_string(kMaxSnapshotEverySteps) + "] (got " +
+           std::to_string(d.snapshot_every_steps) + ")";
+  }
   if (const std::string e = validate_wind_params(d.wind); !e.empty()) return "world." + e;
   return "";
 }
@@ -217,6 +221,13 @@ struct alignas(64) World::WorkerReport {
   int ahead = 0;        // vehicles whose next pre-update it did (pre_step_ahead)
 };
 
+// Where a pool worker's control ticks write the measurement and telemetry that no snapshot
+// will show (WorldDef::snapshot_every_steps > 1): lines of its own, which stay in its cache.
+struct alignas(64) World::WorkerScratch {
+  Measurement measurement;
+  StackTelemetry telemetry;
+};
+
 // Ring contacts buffered per vehicle and step (beyond it they are applied on the calling
 // thread, in the same order, so the result is the same).
 constexpr int kRingContactBuffer = 32;
@@ -238,6 +249,7 @@ struct World::VehicleSlot {
   std::unique_ptr<Wind> wind;
   std::vector<Disturbance> disturbances;  // reserved
   int steps_per_tick = 1;
+  int n_sensors = 0;  // on its ring (snap.n_sensors)
   int64_t first_step = 0;  // step count when added (control ticks are counted from here)
   double control_dt_s = 0.002;
   bool armed = true;
@@ -250,16 +262,27 @@ struct World::VehicleSlot {
   // nor copies them (their lines stay out of the cache)
   bool ring_load_zero = true;
   bool ring_force_zero = true;
-  // snap.ring_reading are the ring sensor's readings as they are (no override applied to
-  // them): while the sensor reports no change and no override exists, they stay so
+  // `readings` are the ring sensor's readings as they are (no override applied to them):
+  // while the sensor reports no change and no override exists, they stay so
   bool readings_as_sensed = false;
+  // ring_force_N holds zeros (the snapshot's copy of it, snap_ring_force_zero)
+  bool snap_ring_force_zero = true;
   // the pre-update of the step that starts at step count ahead_step (pre-step state,
   // motors, forces on the body) was done at the end of the previous post-update (see
   // WorldDef::pre_update_ahead); -1: not done
   int64_t ahead_step = -1;
-  // snap.n_contacts, contacts_not_listed and n_partners belong to the post-update at step
-  // count contacts_step; at any other step they are stale and cleared on first use
+  // n_partners (and at snapshot steps snap.n_contacts, contacts_not_listed) belong to the
+  // post-update at step count contacts_step; at any other step they are stale and cleared
+  // on first use
   int64_t contacts_step = -1;
+
+  // What the steps need from one to the next, and the snapshot shows at its steps
+  // (WorldDef::snapshot_every_steps: between them the snapshot is not touched)
+  Command command;                                        // driving the motors now
+  std::array<double, kNumRotors> rotor_speed_after_radps{};  // motor speeds after the last step
+  std::array<SensorReading, kMaxSensors> readings{};      // the ring's, overrides applied
+  Vec3 wind_W_mps = Vec3::Zero();                         // the wind of the current step
+  VehicleHealth health;                                   // every control tick counted
 
   // manual control
   std::array<double, kNumRotors> manual_cmd{};
@@ -276,6 +299,8 @@ struct World::VehicleSlot {
   Vec3 F_contact_W = Vec3::Zero();  // all Bullet contacts
   Vec3 tau_contact_W = Vec3::Zero();  // about p0 in W
   RingLoad ring_load;
+  // true pressing force of each button this step (zeros when ring_force_zero)
+  std::array<double, kMaxSensors> ring_force_N{};
 
   // HIL button presses (add_button_override)
   struct ButtonOverride {
@@ -338,29 +363,36 @@ struct World::QueuedCommand {
   bool flag = false;
 };
 
-void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) {
-  // (slot) => its hot lines requested: header, snapshot state, the nominal params used by
-  // the truth (post) or the drag params (pre); see VehicleSlot's layout
+void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) const {
+  // (slot) => its hot lines requested: header, the drag params (pre, and post for the
+  // pre-update ahead) and at a snapshot step the snapshot's state and the nominal params
+  // used by the truth (post); see VehicleSlot's layout
   prefetch_range(&s, &s.ring_load);
   prefetch_range(&s.button_overrides, &s.ring_F_B);
   const bool ring_loaded = !s.ring_load_zero || !s.ring_force_zero;  // else neither is touched
-  if (ring_loaded) prefetch(&s.ring_load, sizeof(RingLoad));
-  const VehicleSnapshot& sn = s.snap;
-  prefetch(&sn.command, sizeof(Command));
-  prefetch(&sn.contacts_not_listed, sizeof(int) + sizeof(Vec3));
+  if (ring_loaded) prefetch(&s.ring_load, sizeof(RingLoad) + sizeof(s.ring_force_N));
   prefetch(&s.def.drag, sizeof(DragParams));
   prefetch(&s.def.airframe_drag);
-  if (!post) return;
+  if (!post || !snapshot_now_) return;
+  const VehicleSnapshot& sn = s.snap;
   prefetch_range(&sn, &sn.measurement);
-  prefetch_range(&sn.rotor_speed_radps, &sn.ring_force_N);
-  if (ring_loaded) prefetch(&sn.ring_force_N, sizeof(sn.ring_force_N));
+  prefetch_range(&sn.command, &sn.ring_force_N);
+  if (ring_loaded || !s.snap_ring_force_zero) prefetch(&sn.ring_force_N, sizeof(sn.ring_force_N));
   prefetch_range(&sn.ring_reading, &sn.contacts);
+  prefetch(&sn.contacts_not_listed, sizeof(int) + sizeof(Vec3));
   prefetch(&s.def.nominal.mass_kg, sizeof(double));
   prefetch(&s.def.nominal.inertia_diag_kgm2, sizeof(Vec3));
   prefetch(&s.def.nominal.gravity_mps2, sizeof(double));
 }
 
-void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step, bool ahead) {
+bool World::snapshot_shows_tick(const VehicleSlot& s, int64_t step) const {
+  // a snapshot step in [step, step + steps_per_tick): the next tick comes after it
+  const int64_t k = def_.snapshot_every_steps;
+  const int64_t next_snapshot = (step + k - 1) / k * k;
+  return next_snapshot < step + s.steps_per_tick;
+}
+
+void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step, bool ahead) const {
   // (slot, in cache) => the objects it points to requested: plant and Bullet body (for
   // PostUpdate its pose and velocities only, and its force accumulators when this
   // post-update runs pre-updates `ahead` and the vehicle's can); for PostUpdate (of step
@@ -386,7 +418,7 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
   if (s.imu) prefetch_object(s.imu.get());
   if (s.estimator) s.estimator->prefetch_state();
   if (s.control_tick_at(step)) {  // measurement and stack
-    prefetch(&s.snap.measurement, sizeof(Measurement) + sizeof(StackTelemetry));  // both rewritten
+    if (snapshot_shows_tick(s, step)) prefetch(&s.snap.measurement, sizeof(Measurement) + sizeof(StackTelemetry));
     if (s.stack) s.stack->prefetch();
   }
 }
@@ -410,6 +442,7 @@ World::World(const WorldDef& def) : def_(def) {
   impl_->pool.set_min_items(def.parallel_min_items);
   worker_profiles_.resize(static_cast<size_t>(impl_->pool.size()));
   worker_reports_.resize(static_cast<size_t>(impl_->pool.size()));
+  worker_scratch_.resize(static_cast<size_t>(impl_->pool.size()));
   btDiscreteDynamicsWorld& w = impl_->world;
   w.setGravity(to_bt(def.gravity_W_mps2));
   btContactSolverInfo& info = w.getSolverInfo();
@@ -640,7 +673,8 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
   sn.v_W_mps = def.v_W_mps;
   sn.R_WB = def.R_WB;
   sn.omega_B_radps = def.omega_B_radps;
-  sn.n_sensors = static_cast<int>(plant_params.ring.sensors.size());
+  s.n_sensors = static_cast<int>(plant_params.ring.sensors.size());
+  sn.n_sensors = s.n_sensors;
   sn.rotor_speed_radps = s.plant->rotor_speed_radps();
   {
     const RotorWrench rw = s.plant->rotor_wrench(def.p_W_m, def.R_WB, def.v_W_mps, def.R_WB * def.omega_B_radps,
@@ -660,7 +694,6 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
     s.stack->set_armed(def.armed);
     s.stack->reset(m);
     s.stack->set_trajectory(def.trajectory, t_now);
-    s.stack->set_telemetry_storage(&sn.telemetry);  // ticks write the snapshot's directly
     // until the first tick the motors keep their initial speeds
     sn.command.rotor_speed_radps = s.plant->rotor_speed_radps();
     sn.command.thrust_N = sn.thrust_applied_N;
@@ -670,6 +703,8 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
     sn.command.rotor_speed_radps = s.manual_cmd;
     sn.command.motors_enabled = true;
   }
+  s.command = sn.command;
+  s.rotor_speed_after_radps = sn.rotor_speed_radps;
   s.alive = true;
   ++n_vehicles_;
   reserve_pairs();
@@ -984,7 +1019,6 @@ void World::apply_queued_commands() {
         VehicleSlot* s = slot(q.vehicle);
         if (s) {
           s->armed = q.flag;
-          s->snap.armed = q.flag;
           if (s->stack) s->stack->set_armed(q.flag);
         }
         break;
@@ -1177,7 +1211,9 @@ void World::pre_update() {
       s.ring_model->add_contact(s.R0.transpose() * grip.F_on_vehicle_W_N, s.ring_load);
       s.ring_load_zero = false;
       VehicleSnapshot& sn = s.snap;
-      if (sn.n_contacts < kMaxContactsPerVehicle) {
+      if (!snapshot_step(steps_ + 1)) {
+        // listed in snapshots only
+      } else if (sn.n_contacts < kMaxContactsPerVehicle) {
         VehicleContact& c = sn.contacts[sn.n_contacts++];
         c.partner = ContactPartner{ContactPartnerKind::Avatar, VehicleId{}, a.snap.id};
         c.on_ring = true;
@@ -1219,10 +1255,13 @@ void World::pre_step_state(VehicleSlot& s) {
   s.ring_eager = false;
 }
 
-void World::clear_contacts(VehicleSlot& s, int64_t post_step) {
-  // (a vehicle) => no contacts listed for the post-update at step count post_step yet
-  s.snap.n_contacts = 0;
-  s.snap.contacts_not_listed = 0;
+void World::clear_contacts(VehicleSlot& s, int64_t post_step) const {
+  // (a vehicle) => no contact partners for the post-update at step count post_step yet,
+  // nor contacts listed in its snapshot when that is a snapshot step (only those list them)
+  if (snapshot_step(post_step)) {
+    s.snap.n_contacts = 0;
+    s.snap.contacts_not_listed = 0;
+  }
   s.n_partners = 0;
   s.contacts_step = post_step;
 }
@@ -1239,10 +1278,10 @@ void World::pre_step_ahead(VehicleSlot& s, double t) {
 void World::undo_ahead(VehicleSlot& s) {
   // (a vehicle whose pre-update ran ahead) => as if it had not: the body's force
   // accumulators zero again (as Bullet leaves them after a step) and the motors at the
-  // speeds the snapshot recorded after the step; pre_update then does it the normal way
+  // speeds they had after the step; pre_update then does it the normal way
   if (s.ahead_step != steps_) return;
   s.body->clearForces();
-  s.plant->set_rotor_speed_radps(s.snap.rotor_speed_radps);
+  s.plant->set_rotor_speed_radps(s.rotor_speed_after_radps);
   s.ahead_step = -1;
   --n_ahead_;
   ++ahead_undone_;
@@ -1255,13 +1294,15 @@ void World::pre_step_forces(VehicleSlot& s, double t) const {
   const double ground_z = def_.ground ? 0.0 : std::numeric_limits<double>::quiet_NaN();
   // motors: (command) => ω through the first-order lag
   if (s.stack) {
-    s.plant->step_motors(s.snap.command.rotor_speed_radps, s.snap.command.motors_enabled);
+    s.plant->step_motors(s.command.rotor_speed_radps, s.command.motors_enabled);
   } else {
     s.plant->step_motors(s.manual_cmd, s.manual_enabled);
   }
   Vec3 wind = Vec3::Zero();
-  if (s.wind) wind = s.wind->step(dt);
-  s.snap.wind_W_mps = wind;
+  if (s.wind) {
+    wind = s.wind->step(dt);
+    s.wind_W_mps = wind;
+  }
   s.rotor = s.plant->rotor_wrench(s.p0, s.R0, s.v0, s.w0_W, wind, ground_z);
   Vec3 F_W = s.R0.col(2) * s.rotor.thrust_N + s.rotor.extra_force_W_N;
   Vec3 tau_B = s.rotor.torque_B_Nm + s.rotor.extra_torque_B_Nm;
@@ -1324,6 +1365,7 @@ void World::post_update() {
   // (Bullet state after the step, manifolds) => contacts, ring, truth, sensors, stacks
   const double t = time_s();
   const double dt = def_.physics_dt_s;
+  snapshot_now_ = snapshot_step(steps_);
   const Clock::time_point t_contacts = profile_step_ ? Clock::now() : Clock::time_point{};
 
   for (auto& ap : avatars_) {
@@ -1398,7 +1440,9 @@ void World::post_update() {
             s.tau_int_B += s.R0.transpose() * tau_W;
           }
           VehicleSnapshot& sn = s.snap;
-          if (sn.n_contacts < kMaxContactsPerVehicle) {
+          if (!snapshot_now_) {
+            // listed in snapshots only
+          } else if (sn.n_contacts < kMaxContactsPerVehicle) {
             VehicleContact& c = sn.contacts[sn.n_contacts++];
             c.partner = other;
             c.on_ring = on_ring;
@@ -1448,7 +1492,7 @@ void World::post_update() {
     if (!s.alive) continue;
     if (!s.has_events()) continue;  // nothing to report
     VehicleSnapshot& sn = s.snap;
-    for (int i = 0; i < sn.n_sensors; ++i) {
+    for (int i = 0; i < s.n_sensors; ++i) {
       if (!(s.buttons_changed >> i & 1u)) continue;
       WorldEvent e;
       e.kind = WorldEventKind::ButtonChanged;
@@ -1456,8 +1500,8 @@ void World::post_update() {
       e.step = steps_;
       e.vehicle = sn.id;
       e.sensor = i + 1;
-      e.active = sn.ring_reading[i].active;
-      e.level = sn.ring_reading[i].level;
+      e.active = s.readings[i].active;
+      e.level = s.readings[i].level;
       push_event(e);
     }
     for (int p = 0; p < s.n_partners; ++p) {
@@ -1535,19 +1579,20 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
   // when ahead_now_, the next step's pre-update of each (its own body's forces)
   World& w = *static_cast<World*>(world);
   WorkerProfile* prof = w.profile_step_ ? &w.worker_profiles_[static_cast<size_t>(worker)] : nullptr;
+  WorkerScratch& scratch = w.worker_scratch_[static_cast<size_t>(worker)];
   const double t = w.time_s();
   const int n = static_cast<int>(w.vehicles_.size());  // hints past `end`: see pre_update_slots
   bool events = false;  // for the events pass (WorkerReport)
   int ahead = 0;        // pre-updates of the next step done (WorkerReport)
   for (int vi = begin; vi < end; ++vi) {
-    if (vi + 3 < n) prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
-    if (vi + 2 < n) prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_, w.ahead_now_);
+    if (vi + 3 < n) w.prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
+    if (vi + 2 < n) w.prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_, w.ahead_now_);
     if (vi + 1 < n) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)], t);
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;
-    w.post_update_vehicle(s, t, prof);
+    w.post_update_vehicle(s, t, prof, scratch);
     events = events || s.has_events();
-    if (w.observer_) {
+    if (w.observer_ && w.snapshot_now_) {
       const Clock::time_point t0 = prof ? Clock::now() : Clock::time_point{};
       w.observer_(w.observer_ctx_, s.snap.id, s.snap);
       if (prof) prof->ns[static_cast<int>(WorldStage::Observer)] += ns_between(t0, Clock::now());
@@ -1562,10 +1607,12 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
   report.ahead += ahead;
 }
 
-void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
-  // (Bullet state after the step, this vehicle's buffered ring contacts) => its snapshot,
-  // readings (changes flagged in buttons_changed), estimate, stack command. Touches this
-  // vehicle's slot only (runs concurrently with other vehicles; reads Bullet, never writes).
+void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, WorkerScratch& scratch) {
+  // (Bullet state after the step, this vehicle's buffered ring contacts) => its readings
+  // (changes flagged in buttons_changed), estimate, stack command and health, and at a
+  // snapshot step its snapshot (state, truth, readings, measurement, telemetry). Touches
+  // this vehicle's slot and the worker's scratch only (runs concurrently with other
+  // vehicles; reads Bullet, never writes).
   Clock::time_point t0 = prof ? Clock::now() : Clock::time_point{};
   auto mark = [&](WorldStage stage) {
     if (!prof) return;
@@ -1573,28 +1620,137 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
     prof->ns[static_cast<int>(stage)] += ns_between(t0, t1);
     t0 = t1;
   };
+  const bool snap = snapshot_now_;
   const Vec3 g_W = def_.gravity_W_mps2;
   VehicleSnapshot& sn = s.snap;
   const VehiclePlant& plant = *s.plant;
   const VehicleParams& P = plant.params();
-  const VehicleParams& N = s.def.nominal;
   if (s.contacts_step != steps_) clear_contacts(s, steps_);  // no contacts this step
 
-  // true state after the step
+  // true state after the step, and its acceleration from the forces of the step
+  // (pre-step pose, see world.hpp): the sensors' input
+  const Vec3 p_W = plant.p_W_m();
+  const Mat3 R_WB = plant.R_WB();
+  const Vec3 v_W = plant.v_W_mps();
+  const Vec3 omega_B = R_WB.transpose() * plant.omega_W_radps();
+  s.rotor_speed_after_radps = plant.rotor_speed_radps();
+  const Vec3 F_phys_W = s.F_known_W + s.F_contact_W;
+  const Vec3 thrust_W = s.R0.col(2) * s.rotor.thrust_N;
+  const Vec3 a_W = g_W + (thrust_W + F_phys_W) / P.mass_kg;
+  if (snap) post_update_truth(s, t, p_W, R_WB, v_W, omega_B, a_W);
+  mark(WorldStage::Truth);
+
+  // ring: the step's ring contacts (in manifold order) → true pressing forces → readings
+  for (int k = 0; k < s.n_ring_F; ++k) s.ring_model->add_contact(s.ring_F_B[k], s.ring_load);
+  if (s.n_ring_F > 0) s.ring_load_zero = false;
+  if (!s.ring_load_zero || !s.ring_force_zero) {  // else: zeros already
+    for (int i = 0; i < kMaxSensors; ++i) s.ring_force_N[i] = i < s.n_sensors ? s.ring_load.f_N[i] : 0.0;
+    s.ring_force_zero = s.ring_load_zero;
+  }
+  if (s.ring_force_zero) {  // the forces just written (or kept) are zeros
+    s.ring_sensor->update_zero(t);
+  } else {
+    s.ring_sensor->update(t, s.ring_force_N);
+  }
+  s.buttons_changed = 0;
+  // the readings stay the sensor's while it reports no change and nothing overrides them
+  if (!s.readings_as_sensed || s.ring_sensor->changed() || !s.button_overrides.empty()) post_update_readings(s, t);
+  if (snap && (!s.ring_force_zero || !s.snap_ring_force_zero)) {
+    sn.ring_force_N = s.ring_force_N;
+    sn.ring_unsupported_B_N = s.ring_load.unsupported_B_N;
+    s.snap_ring_force_zero = s.ring_force_zero;
+  }
+  mark(WorldStage::Ring);
+
+  // sensors: (truth) => samples => state estimate (the mocap steps first, so that the
+  // estimator's update memory is requested while the IMU sample is processed; the
+  // estimator sees the IMU sample before the poses, as always)
+  if (s.mocap) {
+    s.mocap->step(t, p_W, R_WB);
+    if (!s.mocap->delivered().empty()) s.estimator->prefetch_update();
+    mark(WorldStage::Sensors);
+  }
+  if (s.imu) {
+    ImuSample imu;
+    // the IMU model adds g_imu e3; give it a_W − g_W − g_imu e3 so that it measures the
+    // specific force R_WBᵀ (a_W − g_W) for any world gravity
+    const Vec3 a_for_imu = a_W - g_W - s.imu->params().gravity_mps2 * Vec3::UnitZ();
+    const bool sampled = s.imu->step(t, omega_B, a_for_imu, R_WB, imu);
+    mark(WorldStage::Sensors);
+    if (sampled) s.estimator->on_imu(imu);
+    mark(WorldStage::Estimator);
+  }
+  if (s.mocap) {
+    for (const PoseSample& ps : s.mocap->delivered()) s.estimator->on_pose(ps);
+    mark(WorldStage::Estimator);
+  }
+  if (!s.mocap) {
+    StateEstimate truth;
+    truth.t_s = t;
+    truth.p_W_m = p_W;
+    truth.v_W_mps = v_W;
+    truth.R_WB = R_WB;
+    truth.omega_B_radps = omega_B;
+    truth.accel_W_mps2 = a_W;
+    truth.pose_valid = true;
+    s.estimator->on_truth(truth);
+    mark(WorldStage::Estimator);
+  }
+
+  // control tick: (measurement) => stack => command for the motors; its measurement and
+  // telemetry go to the snapshot when one will show them, else to the worker's scratch
+  const bool tick = s.control_tick_at(steps_);
+  if (tick) {
+    const bool shown = snapshot_shows_tick(s, steps_);
+    Measurement& m = shown ? sn.measurement : scratch.measurement;
+    write_state(s.estimator->estimate(t), m);
+    m.n_sensors = s.n_sensors;
+    for (int i = 0; i < kMaxSensors; ++i) m.ring[i] = i < s.n_sensors ? s.readings[i] : SensorReading{};
+    m.applied.valid = true;
+    m.applied.thrust_N = s.rotor.thrust_N;
+    m.applied.torque_B_Nm = s.rotor.torque_B_Nm;
+    mark(WorldStage::Estimator);
+    if (s.stack) {
+      if (prof) s.stack->set_stage_times(&prof->stack);
+      StackTelemetry& tel = shown ? sn.telemetry : scratch.telemetry;
+      s.command = s.stack->step(m, s.control_dt_s, tel);
+      if (prof) s.stack->set_stage_times(nullptr);
+      count_tick(s.health, t, tel.flags, p_W, v_W, R_WB, s.command, tel.residual);
+    } else {
+      s.command = Command{};
+      s.command.rotor_speed_radps = s.manual_cmd;
+      s.command.motors_enabled = s.manual_enabled;
+      count_tick(s.health, t, 0u, p_W, v_W, R_WB, s.command, Vec6::Zero());
+    }
+    mark(WorldStage::Stack);
+  }
+  if (snap) {
+    sn.control_tick = tick;
+    sn.command = s.command;
+    sn.armed = s.armed;
+    sn.rotor_speed_radps = s.rotor_speed_after_radps;
+    sn.ring_reading = s.readings;
+    sn.wind_W_mps = s.wind_W_mps;
+  }
+}
+
+void World::post_update_truth(VehicleSlot& s, double t, const Vec3& p_W, const Mat3& R_WB, const Vec3& v_W,
+                              const Vec3& omega_B, const Vec3& a_W) const {
+  // (the vehicle's true state after the step, the forces of the step) => the snapshot's
+  // true state and ground truth (see world.hpp)
+  VehicleSnapshot& sn = s.snap;
+  const VehicleParams& P = s.plant->params();
+  const VehicleParams& N = s.def.nominal;
   sn.t_s = t;
-  sn.p_W_m = plant.p_W_m();
-  sn.R_WB = plant.R_WB();
-  sn.v_W_mps = plant.v_W_mps();
-  sn.omega_B_radps = sn.R_WB.transpose() * plant.omega_W_radps();
-  sn.rotor_speed_radps = plant.rotor_speed_radps();
+  sn.p_W_m = p_W;
+  sn.R_WB = R_WB;
+  sn.v_W_mps = v_W;
+  sn.omega_B_radps = omega_B;
   sn.thrust_applied_N = s.rotor.thrust_N;
   sn.torque_applied_B_Nm = s.rotor.torque_B_Nm;
-
-  // ground truth from the forces of the step (pre-step pose, see world.hpp)
   const Vec3 F_phys_W = s.F_known_W + s.F_contact_W;
   const Vec3 tau_phys_B = s.tau_known_B + s.R0.transpose() * s.tau_contact_W;
   const Vec3 thrust_W = s.R0.col(2) * s.rotor.thrust_N;
-  const Vec3 a_W = g_W + (thrust_W + F_phys_W) / P.mass_kg;
   const Vec3 w0_B = s.R0.transpose() * s.w0_W;
   // Euler's equations with the diagonal inertias (VehicleParams::inertia_diag_kgm2)
   const Vec3& I_t = P.inertia_diag_kgm2;
@@ -1609,95 +1765,33 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof) {
   sn.int_true = make_truth(R_WH0, s.F_int_W, s.tau_int_B);
   sn.dis_true = make_truth(R_WH0, F_ext_W - s.F_int_W, tau_ext_B - s.tau_int_B);
   sn.phys_true = make_truth(R_WH0, F_phys_W, tau_phys_B);
-  mark(WorldStage::Truth);
+}
 
-  // ring: the step's ring contacts (in manifold order) → true pressing forces → readings
-  for (int k = 0; k < s.n_ring_F; ++k) s.ring_model->add_contact(s.ring_F_B[k], s.ring_load);
-  if (s.n_ring_F > 0) s.ring_load_zero = false;
-  if (!s.ring_load_zero || !s.ring_force_zero) {  // else: zeros already
-    for (int i = 0; i < kMaxSensors; ++i) sn.ring_force_N[i] = i < sn.n_sensors ? s.ring_load.f_N[i] : 0.0;
-    sn.ring_unsupported_B_N = s.ring_load.unsupported_B_N;
-    s.ring_force_zero = s.ring_load_zero;
-  }
-  if (s.ring_force_zero) {  // the forces just written (or kept) are zeros
-    s.ring_sensor->update_zero(t);
-  } else {
-    s.ring_sensor->update(t, sn.ring_force_N);
-  }
-  s.buttons_changed = 0;
-  // the snapshot's readings stay the sensor's while it reports no change and nothing overrides them
-  if (!s.readings_as_sensed || s.ring_sensor->changed() || !s.button_overrides.empty()) post_update_readings(s, t);
-  mark(WorldStage::Ring);
-
-  // sensors: (truth) => samples => state estimate (the mocap steps first, so that the
-  // estimator's update memory is requested while the IMU sample is processed; the
-  // estimator sees the IMU sample before the poses, as always)
-  if (s.mocap) {
-    s.mocap->step(t, sn.p_W_m, sn.R_WB);
-    if (!s.mocap->delivered().empty()) s.estimator->prefetch_update();
-    mark(WorldStage::Sensors);
-  }
-  if (s.imu) {
-    ImuSample imu;
-    // the IMU model adds g_imu e3; give it a_W − g_W − g_imu e3 so that it measures the
-    // specific force R_WBᵀ (a_W − g_W) for any world gravity
-    const Vec3 a_for_imu = a_W - g_W - s.imu->params().gravity_mps2 * Vec3::UnitZ();
-    const bool sampled = s.imu->step(t, sn.omega_B_radps, a_for_imu, sn.R_WB, imu);
-    mark(WorldStage::Sensors);
-    if (sampled) s.estimator->on_imu(imu);
-    mark(WorldStage::Estimator);
-  }
-  if (s.mocap) {
-    for (const PoseSample& ps : s.mocap->delivered()) s.estimator->on_pose(ps);
-    mark(WorldStage::Estimator);
-  }
-  if (!s.mocap) {
-    StateEstimate truth;
-    truth.t_s = t;
-    truth.p_W_m = sn.p_W_m;
-    truth.v_W_mps = sn.v_W_mps;
-    truth.R_WB = sn.R_WB;
-    truth.omega_B_radps = sn.omega_B_radps;
-    truth.accel_W_mps2 = a_W;
-    truth.pose_valid = true;
-    s.estimator->on_truth(truth);
-    mark(WorldStage::Estimator);
-  }
-
-  // control tick: (measurement) => stack => command for the motors
-  sn.control_tick = s.control_tick_at(steps_);
-  if (sn.control_tick) {
-    Measurement& m = sn.measurement;
-    write_state(s.estimator->estimate(t), m);
-    m.n_sensors = sn.n_sensors;
-    for (int i = 0; i < kMaxSensors; ++i) m.ring[i] = i < sn.n_sensors ? sn.ring_reading[i] : SensorReading{};
-    m.applied.valid = true;
-    m.applied.thrust_N = s.rotor.thrust_N;
-    m.applied.torque_B_Nm = s.rotor.torque_B_Nm;
-    mark(WorldStage::Estimator);
-    if (s.stack) {
-      if (prof) s.stack->set_stage_times(&prof->stack);
-      sn.command = s.stack->step(m, s.control_dt_s);
-      if (prof) s.stack->set_stage_times(nullptr);  // its telemetry is written into sn.telemetry
-    } else {
-      sn.command = Command{};
-      sn.command.rotor_speed_radps = s.manual_cmd;
-      sn.command.motors_enabled = s.manual_enabled;
-    }
-    mark(WorldStage::Stack);
-  }
-  sn.armed = s.armed;
+void World::count_tick(VehicleHealth& h, double t, uint32_t flags, const Vec3& p_W, const Vec3& v_W,
+                       const Mat3& R_WB, const Command& command, const Vec6& residual) {
+  // (a control tick's flags, the true state, command and residual) => the vehicle's health
+  const bool non_finite = !p_W.allFinite() || !v_W.allFinite() || !R_WB.allFinite() ||
+                          !std::isfinite(command.thrust_N) || !residual.allFinite();
+  const bool failure = non_finite || (flags & (kFlagBadMeasurement | kFlagSplitFallback | kFlagMixerSaturated)) != 0;
+  ++h.control_ticks;
+  if (failure && !h.failed()) h.first_failure_t_s = t;
+  h.non_finite += non_finite;
+  h.bad_measurement += (flags & kFlagBadMeasurement) != 0;
+  h.split_fallback += (flags & kFlagSplitFallback) != 0;
+  h.mixer_saturated += (flags & kFlagMixerSaturated) != 0;
+  h.tilt_limited += (flags & kFlagTiltLimited) != 0;
+  h.pose_invalid += (flags & kFlagPoseInvalid) != 0;
 }
 
 void World::post_update_readings(VehicleSlot& s, double t) {
-  // (the ring sensor's readings, the button overrides active at t) => the snapshot's
+  // (the ring sensor's readings, the button overrides active at t) => the vehicle's
   // readings, the buttons that changed flagged in buttons_changed
-  VehicleSnapshot& sn = s.snap;
+  const int n_sensors = s.n_sensors;
   std::array<SensorReading, kMaxSensors> readings = s.ring_sensor->readings();
   bool overridden = false;
   for (const VehicleSlot::ButtonOverride& o : s.button_overrides) {  // HIL presses
     if (!(t >= o.from_s && t < o.to_s)) continue;
-    for (int i = 0; i < sn.n_sensors; ++i) {
+    for (int i = 0; i < n_sensors; ++i) {
       if (!(o.mask >> i & 1u)) continue;
       const SensorParams& sp = s.plant->params().ring.sensors[i];
       const int max_level = sp.kind == SensorKind::ForceSensor ? (1 << sp.bits) - 1 : 1;
@@ -1706,11 +1800,11 @@ void World::post_update_readings(VehicleSlot& s, double t) {
       overridden = true;
     }
   }
-  for (int i = 0; i < sn.n_sensors; ++i) {
-    if (readings[i].active != sn.ring_reading[i].active || readings[i].level != sn.ring_reading[i].level) {
+  for (int i = 0; i < n_sensors; ++i) {
+    if (readings[i].active != s.readings[i].active || readings[i].level != s.readings[i].level) {
       s.buttons_changed |= 1u << i;  // the event is emitted after the fan-out, in slot order
     }
-    sn.ring_reading[i] = readings[i];
+    s.readings[i] = readings[i];
   }
   s.readings_as_sensed = !overridden;
 }
@@ -1728,6 +1822,12 @@ const VehicleSnapshot& World::vehicle(VehicleId id) const {
 const VehicleSnapshot* World::find_vehicle(VehicleId id) const {
   const VehicleSlot* s = slot(id);
   return s ? &s->snap : nullptr;
+}
+
+const VehicleHealth& World::vehicle_health(VehicleId id) const {
+  const VehicleSlot* s = slot(id);
+  if (!s) throw std::invalid_argument("World::vehicle_health: unknown or removed vehicle id " + std::to_string(id.index));
+  return s->health;
 }
 
 const VehicleDef& World::vehicle_def(VehicleId id) const {

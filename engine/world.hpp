@@ -39,7 +39,8 @@
 // calling thread has read Bullet's manifolds into per-vehicle buffers; events are emitted afterwards in slot
 // order, so every output is the same for any thread count. Ids are small values;
 // a removed object's id is stale and rejected. References returned by vehicle()/avatar()
-// stay valid until that object is removed and are updated in place by step().
+// stay valid until that object is removed and are updated in place by step() (a vehicle's
+// at its snapshot steps: WorldDef::snapshot_every_steps).
 // Determinism: the same defs, calls and seed give bit-identical results (fixed iteration
 // order by slot, Bullet's sequential-impulse solver without randomised order, sorted
 // overlapping pairs, seeded sub-streams per vehicle name). state_hash() covers every
@@ -113,6 +114,24 @@ struct MemoryRegion {
   size_t bytes = 0;
 };
 
+// A vehicle's stack over all its control ticks so far (World::vehicle_health), counted on
+// every tick whatever WorldDef::snapshot_every_steps. A failure: a non-finite value, a bad
+// measurement, a split fallback or mixer saturation; tilt limits and pose dropouts are
+// counted alongside but are not failures on their own.
+struct VehicleHealth {
+  int64_t control_ticks = 0;
+  int64_t non_finite = 0;       // ticks with a NaN/inf in the true state, command or residual
+  int64_t bad_measurement = 0;  // kFlagBadMeasurement
+  int64_t split_fallback = 0;   // kFlagSplitFallback
+  int64_t mixer_saturated = 0;  // kFlagMixerSaturated
+  int64_t tilt_limited = 0;     // kFlagTiltLimited
+  int64_t pose_invalid = 0;     // kFlagPoseInvalid
+  double first_failure_t_s = -1.0;  // time of the first tick with a failure; -1: none yet
+  bool failed() const { return first_failure_t_s >= 0.0; }
+};
+
+// Everything about one vehicle after a step (after its last snapshot step when
+// WorldDef::snapshot_every_steps > 1: every field then describes that step).
 struct VehicleSnapshot {
   VehicleId id;
   std::string name;
@@ -248,7 +267,8 @@ class World {
 
   // ---- per-vehicle observer ----
   // (ctx, vehicle, its snapshot) called on the World's thread pool for every live vehicle
-  // right after the vehicle's part of the step (its snapshot is final for the step and
+  // right after the vehicle's part of each snapshot step (every step by default:
+  // WorldDef::snapshot_every_steps; its snapshot is final for the step and
   // still in that worker's cache): concurrently for different vehicles, in slot order
   // within a worker, and on the same worker for the same vehicle every step. It must
   // touch only what belongs to that vehicle (a per-vehicle record of the caller's), must
@@ -269,6 +289,9 @@ class World {
   bool has_vehicle(VehicleId id) const;
   const VehicleSnapshot& vehicle(VehicleId id) const;    // throws std::invalid_argument
   const VehicleSnapshot* find_vehicle(VehicleId id) const;  // nullptr if unknown
+  const VehicleHealth& vehicle_health(VehicleId id) const;  // throws std::invalid_argument
+  // the step is one whose snapshots are written (WorldDef::snapshot_every_steps)
+  bool snapshot_step(int64_t step_count) const { return step_count % def_.snapshot_every_steps == 0; }
   std::optional<VehicleId> vehicle_by_name(std::string_view name) const;
   std::vector<VehicleId> vehicle_ids() const;            // in slot order
   int vehicle_count() const { return n_vehicles_; }
@@ -331,6 +354,7 @@ class World {
   void post_update();
   struct WorkerProfile;
   struct WorkerReport;
+  struct WorkerScratch;
   // the per-vehicle parts of PreUpdate and PostUpdate for slots [begin, end) (pool tasks,
   // run on pool worker `worker`)
   static void pre_update_vehicles_state(void* world, int begin, int end, int worker);
@@ -339,17 +363,24 @@ class World {
   void pre_update_slots(int begin, int end, bool state, bool forces);
   static void pre_step_state(VehicleSlot& s);
   void pre_step_forces(VehicleSlot& s, double t) const;
-  static void clear_contacts(VehicleSlot& s, int64_t post_step);
+  void clear_contacts(VehicleSlot& s, int64_t post_step) const;
   void pre_step_ahead(VehicleSlot& s, double t);
   void undo_ahead(VehicleSlot& s);
   static void post_update_vehicles(void* world, int begin, int end, int worker);
-  void post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof);
+  void post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, WorkerScratch& scratch);
+  void post_update_truth(VehicleSlot& s, double t, const Vec3& p_W, const Mat3& R_WB, const Vec3& v_W,
+                         const Vec3& omega_B, const Vec3& a_W) const;
+  static void count_tick(VehicleHealth& h, double t, uint32_t flags, const Vec3& p_W, const Vec3& v_W,
+                         const Mat3& R_WB, const Command& command, const Vec6& residual);
   void post_update_readings(VehicleSlot& s, double t);
   // cache hints for a vehicle coming up in a loop (vehicles/prefetch.hpp; never change a
   // result): its slot's hot lines first, the objects the slot points to once the slot is
   // in cache, what those point to last (a few vehicles ahead, one level per vehicle)
-  static void prefetch_vehicle_slot(const VehicleSlot& s, bool post);
-  static void prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step = 0, bool ahead = false);
+  void prefetch_vehicle_slot(const VehicleSlot& s, bool post) const;
+  void prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step = 0, bool ahead = false) const;
+  // the snapshot will show the telemetry of a control tick at step count `step` (a
+  // snapshot step comes before the vehicle's next tick)
+  bool snapshot_shows_tick(const VehicleSlot& s, int64_t step) const;
   static void prefetch_vehicle_deep(const VehicleSlot& s, double t_s);
 
   WorldDef def_;
@@ -375,6 +406,8 @@ class World {
   WorldProfile profile_;
   std::vector<WorkerProfile> worker_profiles_;  // one per pool worker (merged after a step)
   std::vector<WorkerReport> worker_reports_;    // one per pool worker (read after the fan-out)
+  std::vector<WorkerScratch> worker_scratch_;   // one per pool worker (ticks no snapshot shows)
+  bool snapshot_now_ = false;                   // this post-update writes the snapshots
 };
 
 }  // namespace phui

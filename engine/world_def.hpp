@@ -52,6 +52,8 @@ enum class PreUpdateAhead : uint8_t {
   Always
 };
 
+inline constexpr int kMaxSnapshotEverySteps = 1000000;  // WorldDef::snapshot_every_steps
+
 struct WorldDef {
   double physics_dt_s = 0.001;                        // fixed physics step (1 kHz)
   Vec3 gravity_W_mps2 = Vec3(0.0, 0.0, -kGravity_mps2);  // true gravity (W = North-West-Up)
@@ -98,6 +100,17 @@ struct WorldDef {
   // one thread it is no faster (1000 vehicles: 1.24 either way) or slower (100: 0.93 ->
   // 0.97 µs), so by default it is used with threads only.
   PreUpdateAhead pre_update_ahead = PreUpdateAhead::WithThreads;
+  // Vehicle snapshots (World::vehicle) are written at the steps whose step count is a
+  // multiple of this, and the vehicle observer is called at those steps only; between them
+  // a snapshot is left as it was, describing its last snapshot step (its t_s says which).
+  // Every step's work is done the same, so results do not depend on it: a snapshot at a
+  // snapshot step is bit-identical to the one with 1, and World::vehicle_health counts
+  // every control tick. A control tick whose measurement and telemetry no snapshot will
+  // show writes them into a per-thread scratch instead. 1 (the default): every step. For
+  // readers that read at a lower rate (the stress runner: its telemetry rate, 100 Hz =
+  // every 10 steps): at 1000 vehicles a snapshot is ~23 of the ~110 cache lines a
+  // vehicle-step touches (docs/performance.md §2).
+  int snapshot_every_steps = 1;
 };
 
 // ---- vehicle ---------------------------------------------------------------------------

@@ -96,7 +96,6 @@ struct Stack::Impl {
   Admittance admittance;
   GeometricTracker tracker;
   Command command;
-  StackTelemetry* telemetry;  // &own_telemetry, or where set_telemetry_storage points
   bool armed = false;
   bool initialised = false;           // reset() has seen a usable measurement
   bool observer_needs_anchor = false;  // a gap: take the next sample as momentum reference
@@ -107,9 +106,9 @@ struct Stack::Impl {
   Vec3 last_p_W_m = Vec3::Zero();
   Mat3 last_R_WB = Mat3::Identity();   // its yaw is taken when needed (set_trajectory)
   StackStageTimes* stage_times = nullptr;  // profiling hook (set_stage_times)
-  StackTelemetry own_telemetry;  // last: not touched by step() while the storage is elsewhere
+  StackTelemetry own_telemetry;  // last: step(m, dt)'s; not touched by step(m, dt, out)
 
-  explicit Impl(std::shared_ptr<const VehicleModel> m) : model(std::move(m)), telemetry(&own_telemetry) {}
+  explicit Impl(std::shared_ptr<const VehicleModel> m) : model(std::move(m)) {}
 
   const VehicleParams& params() const { return model->params; }
 
@@ -151,8 +150,7 @@ struct Stack::Impl {
     last_R_WB = m.R_WB;
   }
 
-  const Command& step(const Measurement& m, double dt_s) {
-    StackTelemetry& tel = *telemetry;
+  const Command& step(const Measurement& m, double dt_s, StackTelemetry& tel) {
     const bool good = measurement_ok(m) && dt_s > 0.0 && std::isfinite(dt_s);
     if (good && !initialised) reset(m);
     if (!good || !initialised) {
@@ -307,7 +305,8 @@ Stack& Stack::operator=(Stack&&) noexcept = default;
 
 void Stack::reset(const Measurement& m) { impl_->reset(m); }
 
-const Command& Stack::step(const Measurement& m, double dt_s) { return impl_->step(m, dt_s); }
+const Command& Stack::step(const Measurement& m, double dt_s) { return impl_->step(m, dt_s, impl_->own_telemetry); }
+const Command& Stack::step(const Measurement& m, double dt_s, StackTelemetry& out) { return impl_->step(m, dt_s, out); }
 
 void Stack::set_trajectory(const TrajectorySpec& spec, double t_now_s) {
   Impl& s = *impl_;
@@ -343,21 +342,14 @@ void Stack::set_armed(bool armed) {
 bool Stack::armed() const { return impl_->armed; }
 const VehicleParams& Stack::params() const { return impl_->model->params; }
 const std::shared_ptr<const VehicleModel>& Stack::model() const { return impl_->model; }
-const StackTelemetry& Stack::telemetry() const { return *impl_->telemetry; }
+const StackTelemetry& Stack::telemetry() const { return impl_->own_telemetry; }
 std::span<const std::byte> Stack::state_memory() const {
   return {reinterpret_cast<const std::byte*>(impl_.get()), sizeof(Impl)};
 }
 
-void Stack::set_telemetry_storage(StackTelemetry* out) {
-  StackTelemetry* to = out ? out : &impl_->own_telemetry;
-  if (to != impl_->telemetry) *to = *impl_->telemetry;
-  impl_->telemetry = to;
-}
-
 void Stack::prefetch() const {
   const Impl* impl = impl_.get();
-  if (impl->telemetry == &impl->own_telemetry) return phui::prefetch(impl, sizeof(Impl));
-  prefetch_range(impl, &impl->own_telemetry);  // the telemetry's storage is the caller's
+  prefetch_range(impl, &impl->own_telemetry);  // the World's ticks write their telemetry elsewhere
 }
 const Command& Stack::command() const { return impl_->command; }
 

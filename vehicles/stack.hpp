@@ -48,6 +48,12 @@ class Stack {
   // One control tick: (measurement, dt) => command. Non-finite input never produces
   // NaN: the last safe command is held and kFlagBadMeasurement is raised.
   const Command& step(const Measurement& m, double dt_s);
+  // The same tick with its telemetry written to `out` instead of the stack's own storage
+  // (telemetry() keeps the last tick written there). The World passes the vehicle's
+  // snapshot on the ticks a snapshot will show and a per-thread scratch on the others, so
+  // that a tick nobody reads writes its ~1.3 kB where they stay in cache. A held tick (bad
+  // measurement, not initialised) writes only out.t_s and out.flags.
+  const Command& step(const Measurement& m, double dt_s, StackTelemetry& out);
 
   // Desired trajectory p_d(t), starting at t_now_s (absolute time of the measurements).
   void set_trajectory(const TrajectorySpec& spec, double t_now_s);
@@ -68,16 +74,11 @@ class Stack {
 
   const VehicleParams& params() const;
   const std::shared_ptr<const VehicleModel>& model() const;
-  const StackTelemetry& telemetry() const;
-
-  // Where step() writes its telemetry: *out from now on (nullptr: the stack's own storage,
-  // the default), starting from a copy of the current one. The World points it at the
-  // vehicle's snapshot, so that a tick writes its ~1.3 kB once instead of writing and then
-  // copying them. The caller keeps *out alive while it is set and writes nothing there.
-  void set_telemetry_storage(StackTelemetry* out);
+  const StackTelemetry& telemetry() const;  // of the last step(m, dt) (its own storage)
 
   // Cache hint: asks the CPU to bring the stack's state into the cache ahead of a step()
-  // (the ~4 kB that step() reads and writes). Never changes a result.
+  // (the ~3 kB that step() reads and writes, not its own telemetry storage, which the
+  // World's ticks do not use). Never changes a result.
   void prefetch() const;
   const Command& command() const;
 

@@ -118,9 +118,12 @@ struct Row {
   double bare_us = 0.0;
   double allocs_per_step = -1.0;
   double rtf = 0.0;
-  // BM_OursVsBare: rounds in alternation (median of the rounds' ratios; totals per side)
+  // BM_OursVsBare: rounds in alternation (median of the rounds' ratios; totals per side),
+  // snapshots every step and every 10th step (a reader at 100 Hz)
   double paired_ratio = 0.0;
   double paired_ours_us = 0.0, paired_bare_us = 0.0;
+  double paired10_ratio = 0.0;
+  double paired10_ours_us = 0.0, paired10_bare_us = 0.0;
 };
 std::map<int, Row>& table() {
   static std::map<int, Row> t;
@@ -270,11 +273,15 @@ void BM_BareBullet(benchmark::State& state) {
 // alternate, each round >= 100 steps and ~50 000 vehicle-steps, after one untimed step that
 // brings the world back into the cache. The ratio is the median of the rounds' ratios, so a
 // slow spell of this VM (its speed drifts by up to 1.7x over minutes) hits both sides of a
-// round instead of one whole benchmark.
+// round instead of one whole benchmark. Second argument: WorldDef::snapshot_every_steps (1:
+// every step, as a scenario run's metrics read them; 10: what a reader at 100 Hz, the
+// stress runner's telemetry rate, needs).
 void BM_OursVsBare(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
+  const int snapshot_every = static_cast<int>(state.range(1));
   WorldDef wd;
   wd.reserve_vehicles = n;
+  wd.snapshot_every_steps = snapshot_every;
   World w(wd);
   for (int i = 0; i < n; ++i) {
     if (!w.add_vehicle(hover_def(i, n, SensorMode::Simulated))) {
@@ -296,9 +303,9 @@ void BM_OursVsBare(benchmark::State& state) {
   state.counters["ratio_min"] = rounds.min();
   state.counters["ratio_max"] = rounds.max();
   Row& r = table()[n];
-  r.paired_ratio = median;
-  r.paired_ours_us = 1e6 * rounds.a_s() / vsteps;
-  r.paired_bare_us = 1e6 * rounds.b_s() / vsteps;
+  (snapshot_every == 1 ? r.paired_ratio : r.paired10_ratio) = median;
+  (snapshot_every == 1 ? r.paired_ours_us : r.paired10_ours_us) = 1e6 * rounds.a_s() / vsteps;
+  (snapshot_every == 1 ? r.paired_bare_us : r.paired10_bare_us) = 1e6 * rounds.b_s() / vsteps;
 }
 
 BENCHMARK(BM_SingleVehicle_TruthSensing)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
@@ -306,7 +313,10 @@ BENCHMARK(BM_SingleVehicle_SimulatedSensors)->MinTime(1.0)->Unit(benchmark::kMic
 BENCHMARK(BM_WorldHover)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WorldHoverExactState)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_BareBullet)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->MinTime(1.0)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_OursVsBare)->Arg(1)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(2000)->Arg(4000)->Iterations(21)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OursVsBare)
+    ->ArgsProduct({{1, 10, 100, 300, 1000, 2000, 4000}, {1, 10}})
+    ->Iterations(21)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace phui
@@ -322,17 +332,18 @@ int main(int argc, char** argv) {
   if (!table().empty()) {
     std::printf("\nWorld vs bare Bullet: 1 kHz physics, stacks at 500 Hz, simulated mocap + IMU + estimator,\n"
                 "hovering 2 m apart; thread CPU time per vehicle-step; RTF = simulated s per CPU s\n");
-    std::printf("%6s  %16s  %16s  %7s  %10s  %12s  %18s  %11s  %27s\n", "N", "ours us/veh-step", "bare us/veh-step",
-                "ratio", "RTF (x)", "allocs/step", "exact-state us/v-s", "exact ratio",
-                "alternating: ours/bare us");
+    std::printf("%6s  %16s  %16s  %7s  %10s  %12s  %18s  %11s  %27s  %27s\n", "N", "ours us/veh-step",
+                "bare us/veh-step", "ratio", "RTF (x)", "allocs/step", "exact-state us/v-s", "exact ratio",
+                "alternating: ours/bare us", "snapshots at 100 Hz: same");
     for (const auto& [n, r] : table()) {
-      std::printf("%6d  %16.3f  %16.3f  %7.2f  %10.1f  %12.2f  %18.3f  %11.2f  %9.3f/%.3f ratio %5.2f\n", n,
-                  r.ours_us, r.bare_us, r.bare_us > 0.0 ? r.ours_us / r.bare_us : 0.0, r.rtf, r.allocs_per_step,
+      std::printf("%6d  %16.3f  %16.3f  %7.2f  %10.1f  %12.2f  %18.3f  %11.2f  %9.3f/%.3f ratio %5.2f  %9.3f/%.3f ratio %5.2f\n",
+                  n, r.ours_us, r.bare_us, r.bare_us > 0.0 ? r.ours_us / r.bare_us : 0.0, r.rtf, r.allocs_per_step,
                   r.truth_us, r.bare_us > 0.0 ? r.truth_us / r.bare_us : 0.0, r.paired_ours_us, r.paired_bare_us,
-                  r.paired_ratio);
+                  r.paired_ratio, r.paired10_ours_us, r.paired10_bare_us, r.paired10_ratio);
     }
-    std::printf("ratio: separate benchmarks (minutes apart); alternating: BM_OursVsBare, rounds of ours and bare\n"
-                "in turn, the median of the rounds' ratios. Target: ratio <= 3.\n");
+    std::printf("ratio: separate benchmarks (minutes apart); alternating: BM_OursVsBare/N/1, rounds of ours and bare\n"
+                "in turn, the median of the rounds' ratios, snapshots every step; at 100 Hz: BM_OursVsBare/N/10,\n"
+                "snapshots every 10th step (WorldDef::snapshot_every_steps), as a 100 Hz reader needs. Target: ratio <= 3.\n");
   }
   if (phui::g_single_rtf_truth > 0.0 || phui::g_single_rtf_sim > 0.0) {
     std::printf("single vehicle real-time factor (CPU): %.0fx (exact state), %.0fx (simulated mocap + IMU + estimator); target >= 300x\n",

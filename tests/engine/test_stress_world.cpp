@@ -7,6 +7,9 @@
 //  - BareBulletWorld: the same bodies at hover rotor speed neither climb nor sink (thrust
 //    4 k_f ω_h² = m g), i.e. the reference applies the rotor forces and steps the bodies.
 //  - StressRunner: summary counts are consistent (ticks = vehicles · duration · rate).
+//  - Its snapshots at the telemetry rows' steps only (stress_snapshot_every) change no
+//    result: the same hashes, failures and counts as with snapshots every step; the period
+//    chosen is the rows' when their steps are ticks, else every tick, else every step.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -211,6 +214,45 @@ TEST(StressRunner, CountsAreConsistent) {
   const nlohmann::json j = s.to_json();
   EXPECT_EQ(j["counts"]["control_ticks"], 1500);
   EXPECT_TRUE(j["stages"].contains("stack_stages"));
+}
+
+TEST(StressRunner, SnapshotsAtTheRowsStepsChangeNoResult) {
+  StressConfig c = config(12, 3);
+  c.duration_s = 3.0;
+  c.seed = 11;
+  c.spacing_m = 1.5;  // the crossing pairs bump after ~2.2 s
+  c.threads = 2;
+  c.parallel_min_items = 0;
+  const Scenario sc = make_stress_scenario(c).value();
+  const StressSummary rows = StressRunner::create(sc, c).value()->run();
+  c.snapshot_every_step = true;
+  const StressSummary every = StressRunner::create(sc, c).value()->run();
+  EXPECT_EQ(rows.snapshot_every_steps, 10);  // 100 Hz rows, 1 kHz physics, 500 Hz stacks
+  EXPECT_EQ(every.snapshot_every_steps, 1);
+  EXPECT_GT(rows.contacts_vehicle_vehicle, 0);
+  EXPECT_GT(rows.button_presses, 0);
+  EXPECT_EQ(rows.telemetry_hash, every.telemetry_hash);
+  EXPECT_EQ(rows.world_hash, every.world_hash);
+  EXPECT_EQ(rows.control_ticks, every.control_ticks);
+  EXPECT_EQ(rows.events, every.events);
+  ASSERT_EQ(rows.failures.size(), every.failures.size());
+  for (size_t i = 0; i < rows.failures.size(); ++i) {
+    EXPECT_EQ(rows.failures[i].vehicle, every.failures[i].vehicle);
+    EXPECT_EQ(rows.failures[i].mixer_saturated, every.failures[i].mixer_saturated);
+    EXPECT_EQ(rows.failures[i].first_t_s, every.failures[i].first_t_s);
+  }
+  EXPECT_EQ(rows.to_json()["config"]["snapshot_every_steps"], 10);
+}
+
+TEST(StressRunner, SnapshotPeriodCoversEveryRowStep) {
+  EXPECT_EQ(stress_snapshot_every(0.001, 500.0, 100.0), 10);   // rows every 5th tick
+  EXPECT_EQ(stress_snapshot_every(0.001, 500.0, 50.0), 20);
+  EXPECT_EQ(stress_snapshot_every(0.001, 250.0, 100.0), 4);    // rows at ticks between multiples of 10
+  EXPECT_EQ(stress_snapshot_every(0.001, 500.0, 30.0), 2);     // 33.3 steps: rows at any tick
+  EXPECT_EQ(stress_snapshot_every(0.001, 500.0, 1000.0), 2);   // a row at every tick
+  EXPECT_EQ(stress_snapshot_every(0.002, 500.0, 100.0), 5);    // a tick every step
+  EXPECT_EQ(stress_snapshot_every(0.001, 300.0, 100.0), 1);    // not a whole number of steps
+  EXPECT_EQ(stress_snapshot_every(0.001, 0.0, 100.0), 1);
 }
 
 }  // namespace

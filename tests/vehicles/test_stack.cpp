@@ -314,34 +314,35 @@ TEST(Stack, DeterministicAcrossRuns) {
   EXPECT_EQ(a.second.split.F_dis_B, b.second.split.F_dis_B);
 }
 
-// set_telemetry_storage: the ticks write into the caller's storage (what telemetry()
-// returns), the same values as a stack writing its own; switching back copies it home.
-TEST(Stack, TelemetryStorageElsewhereHoldsTheSameTelemetry) {
+// step(m, dt, out): the tick's telemetry goes to the caller's storage, the same values as a
+// stack writing its own, and the stack's own storage is left alone; ticks may alternate
+// between storages (the World's snapshot and scratch) without changing the command.
+TEST(Stack, TelemetryWrittenElsewhereHoldsTheSameTelemetry) {
   Flight own, ext;
-  StackTelemetry storage;
-  ext.stack.set_telemetry_storage(&storage);
-  ASSERT_EQ(&ext.stack.telemetry(), &storage);
+  StackTelemetry snapshot, scratch;
   own.sim.F_ext_H = ext.sim.F_ext_H = Vec3(0.4, -0.2, 0.0);
+  const StackTelemetry before = ext.stack.telemetry();
   for (int k = 0; k < 600; ++k) {
     Measurement m = own.sim.measurement();
     m.ring[2].active = k >= 200;
     own.tick(m);
-    ext.tick(m);  // the same measurement: both stacks see identical input
+    // the same measurement: both stacks see identical input; ext alternates its storages
+    const Command& c = ext.stack.step(m, kDt, k % 5 == 4 ? snapshot : scratch);
+    ext.sim.rotor_cmd = c.motors_enabled ? c.rotor_speed_radps : std::array<double, kNumRotors>{};
+    ext.sim.step(kDt);
+    ASSERT_EQ(c.rotor_speed_radps, own.stack.command().rotor_speed_radps) << "tick " << k;
   }
-  const StackTelemetry& a = own.stack.telemetry();
-  EXPECT_EQ(storage.t_s, a.t_s);
-  EXPECT_EQ(storage.flags, a.flags);
-  EXPECT_EQ(storage.residual, a.residual);
-  EXPECT_EQ(storage.split.n_active, 1);
-  EXPECT_EQ(storage.split.F_int_B[0], a.split.F_int_B[0]);
-  EXPECT_EQ(storage.p_a_W, a.p_a_W);
-  EXPECT_EQ(storage.rotor_speed_radps, a.rotor_speed_radps);
-  ext.stack.set_telemetry_storage(nullptr);
-  EXPECT_NE(&ext.stack.telemetry(), &storage);
-  EXPECT_EQ(ext.stack.telemetry().residual, a.residual);
-  storage.residual.setConstant(7.0);  // no longer the stack's
-  ext.tick(own.sim.measurement());
-  EXPECT_EQ(storage.residual, Vec6::Constant(7.0));
+  const StackTelemetry& a = own.stack.telemetry();  // tick 599 wrote `snapshot`
+  EXPECT_EQ(snapshot.t_s, a.t_s);
+  EXPECT_EQ(snapshot.flags, a.flags);
+  EXPECT_EQ(snapshot.residual, a.residual);
+  EXPECT_EQ(snapshot.split.n_active, 1);
+  EXPECT_EQ(snapshot.split.F_int_B[0], a.split.F_int_B[0]);
+  EXPECT_EQ(snapshot.p_a_W, a.p_a_W);
+  EXPECT_EQ(snapshot.rotor_speed_radps, a.rotor_speed_radps);
+  EXPECT_LT(scratch.t_s, snapshot.t_s);  // tick 598
+  EXPECT_EQ(ext.stack.telemetry().t_s, before.t_s);  // its own storage untouched
+  EXPECT_EQ(ext.stack.telemetry().residual, before.residual);
 }
 
 // Two stacks on one shared VehicleModel fly as a stack with params of its own; retuning one

@@ -43,9 +43,11 @@ namespace phui::cli {
 namespace {
 
 void print_summary(const StressSummary& s) {
-  std::printf("stress: %d vehicles, %d avatars, %d thread%s, seed %llu, physics %.0f Hz, stack %.0f Hz\n", s.vehicles,
-              s.avatars, s.threads, s.threads == 1 ? "" : "s", static_cast<unsigned long long>(s.seed),
-              s.physics_dt_s > 0 ? 1.0 / s.physics_dt_s : 0.0, s.control_rate_Hz);
+  std::printf("stress: %d vehicles, %d avatars, %d thread%s, seed %llu, physics %.0f Hz, stack %.0f Hz, "
+              "snapshots every %d step%s\n",
+              s.vehicles, s.avatars, s.threads, s.threads == 1 ? "" : "s", static_cast<unsigned long long>(s.seed),
+              s.physics_dt_s > 0 ? 1.0 / s.physics_dt_s : 0.0, s.control_rate_Hz, s.snapshot_every_steps,
+              s.snapshot_every_steps == 1 ? "" : "s");
   if (s.threads > 1 && s.vehicles + s.avatars < s.parallel_min_items) {
     std::printf("  (fewer than %d vehicles and avatars: the passes run on one thread; --parallel-min 0 uses all)\n",
                 s.parallel_min_items);
@@ -172,6 +174,9 @@ int run(int argc, char** argv) {
                  "after the run, ROUNDS rounds of this world and bare Bullet stepping the same bodies in turn "
                  "(1-1000; 0: off): cost per vehicle-step and their ratio")
       ->capture_default_str();
+  app.add_flag("--snapshot-every-step", c.snapshot_every_step,
+               "write every vehicle's snapshot every step (default: at the telemetry rows' steps only; the same "
+               "results)");
   app.add_flag("--quiet", quiet, "no progress");
   try {
     app.parse(argc, argv);
