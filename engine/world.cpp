@@ -278,7 +278,8 @@ struct World::VehicleSlot {
 
   // What the steps need from one to the next, and the snapshot shows at its steps
   // (WorldDef::snapshot_every_steps: between them the snapshot is not touched)
-  Command command;                                        // driving the motors now
+  std::array<double, kNumRotors> motor_cmd_radps{};       // the command driving the motors
+  bool motors_enabled = false;                            // now (the stack's last, or manual)
   std::array<double, kNumRotors> rotor_speed_after_radps{};  // motor speeds after the last step
   std::array<SensorReading, kMaxSensors> readings{};      // the ring's, overrides applied
   Vec3 wind_W_mps = Vec3::Zero();                         // the wind of the current step
@@ -703,7 +704,8 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
     sn.command.rotor_speed_radps = s.manual_cmd;
     sn.command.motors_enabled = true;
   }
-  s.command = sn.command;
+  s.motor_cmd_radps = sn.command.rotor_speed_radps;
+  s.motors_enabled = sn.command.motors_enabled;
   s.rotor_speed_after_radps = sn.rotor_speed_radps;
   s.alive = true;
   ++n_vehicles_;
@@ -1294,7 +1296,7 @@ void World::pre_step_forces(VehicleSlot& s, double t) const {
   const double ground_z = def_.ground ? 0.0 : std::numeric_limits<double>::quiet_NaN();
   // motors: (command) => ω through the first-order lag
   if (s.stack) {
-    s.plant->step_motors(s.command.rotor_speed_radps, s.command.motors_enabled);
+    s.plant->step_motors(s.motor_cmd_radps, s.motors_enabled);
   } else {
     s.plant->step_motors(s.manual_cmd, s.manual_enabled);
   }
@@ -1713,20 +1715,29 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, W
     if (s.stack) {
       if (prof) s.stack->set_stage_times(&prof->stack);
       StackTelemetry& tel = shown ? sn.telemetry : scratch.telemetry;
-      s.command = s.stack->step(m, s.control_dt_s, tel);
+      const Command& c = s.stack->step(m, s.control_dt_s, tel);
       if (prof) s.stack->set_stage_times(nullptr);
-      count_tick(s.health, t, tel.flags, p_W, v_W, R_WB, s.command, tel.residual);
+      s.motor_cmd_radps = c.rotor_speed_radps;
+      s.motors_enabled = c.motors_enabled;
+      count_tick(s.health, t, tel.flags, p_W, v_W, R_WB, c.thrust_N, tel.residual);
     } else {
-      s.command = Command{};
-      s.command.rotor_speed_radps = s.manual_cmd;
-      s.command.motors_enabled = s.manual_enabled;
-      count_tick(s.health, t, 0u, p_W, v_W, R_WB, s.command, Vec6::Zero());
+      s.motor_cmd_radps = s.manual_cmd;
+      s.motors_enabled = s.manual_enabled;
+      count_tick(s.health, t, 0u, p_W, v_W, R_WB, 0.0, Vec6::Zero());
     }
     mark(WorldStage::Stack);
   }
+  if (snap && s.health.control_ticks > 0) {  // before the first tick: the command it was added with
+    if (s.stack) {
+      sn.command = s.stack->command();  // the last tick's (held until the next)
+    } else {
+      sn.command = Command{};
+      sn.command.rotor_speed_radps = s.motor_cmd_radps;
+      sn.command.motors_enabled = s.motors_enabled;
+    }
+  }
   if (snap) {
     sn.control_tick = tick;
-    sn.command = s.command;
     sn.armed = s.armed;
     sn.rotor_speed_radps = s.rotor_speed_after_radps;
     sn.ring_reading = s.readings;
@@ -1768,10 +1779,11 @@ void World::post_update_truth(VehicleSlot& s, double t, const Vec3& p_W, const M
 }
 
 void World::count_tick(VehicleHealth& h, double t, uint32_t flags, const Vec3& p_W, const Vec3& v_W,
-                       const Mat3& R_WB, const Command& command, const Vec6& residual) {
-  // (a control tick's flags, the true state, command and residual) => the vehicle's health
+                       const Mat3& R_WB, double thrust_cmd_N, const Vec6& residual) {
+  // (a control tick's flags, the true state, commanded thrust and residual) => the
+  // vehicle's health
   const bool non_finite = !p_W.allFinite() || !v_W.allFinite() || !R_WB.allFinite() ||
-                          !std::isfinite(command.thrust_N) || !residual.allFinite();
+                          !std::isfinite(thrust_cmd_N) || !residual.allFinite();
   const bool failure = non_finite || (flags & (kFlagBadMeasurement | kFlagSplitFallback | kFlagMixerSaturated)) != 0;
   ++h.control_ticks;
   if (failure && !h.failed()) h.first_failure_t_s = t;

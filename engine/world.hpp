@@ -371,7 +371,7 @@ class World {
   void post_update_truth(VehicleSlot& s, double t, const Vec3& p_W, const Mat3& R_WB, const Vec3& v_W,
                          const Vec3& omega_B, const Vec3& a_W) const;
   static void count_tick(VehicleHealth& h, double t, uint32_t flags, const Vec3& p_W, const Vec3& v_W,
-                         const Mat3& R_WB, const Command& command, const Vec6& residual);
+                         const Mat3& R_WB, double thrust_cmd_N, const Vec6& residual);
   void post_update_readings(VehicleSlot& s, double t);
   // cache hints for a vehicle coming up in a loop (vehicles/prefetch.hpp; never change a
   // result): its slot's hot lines first, the objects the slot points to once the slot is
