@@ -128,6 +128,7 @@ struct VehicleHealth {
   int64_t pose_invalid = 0;     // kFlagPoseInvalid
   double first_failure_t_s = -1.0;  // time of the first tick with a failure; -1: none yet
   bool failed() const { return first_failure_t_s >= 0.0; }
+  friend bool operator==(const VehicleHealth&, const VehicleHealth&) = default;
 };
 
 // Everything about one vehicle after a step (after its last snapshot step when

@@ -147,19 +147,11 @@ TEST(WorldSnapshots, SnapshotStepsMatchAWorldThatWritesEveryStep) {
   // every tick counted, whichever storage its telemetry went to
   int64_t ticks = 0, saturated = 0;
   for (const VehicleId id : ids) {
-    const VehicleHealth& a = every->vehicle_health(id);
-    const VehicleHealth& b = tenth->vehicle_health(id);
-    EXPECT_EQ(a.control_ticks, b.control_ticks);
-    EXPECT_EQ(a.non_finite, b.non_finite);
-    EXPECT_EQ(a.bad_measurement, b.bad_measurement);
-    EXPECT_EQ(a.split_fallback, b.split_fallback);
-    EXPECT_EQ(a.mixer_saturated, b.mixer_saturated);
-    EXPECT_EQ(a.tilt_limited, b.tilt_limited);
-    EXPECT_EQ(a.pose_invalid, b.pose_invalid);
-    EXPECT_EQ(a.first_failure_t_s, b.first_failure_t_s);
-    ticks += b.control_ticks;
-    saturated += b.mixer_saturated;
+    EXPECT_TRUE(every->vehicle_health(id) == tenth->vehicle_health(id)) << every->vehicle(id).name;
+    ticks += tenth->vehicle_health(id).control_ticks;
+    saturated += tenth->vehicle_health(id).mixer_saturated;
   }
+  EXPECT_GT(saturated, 0) << "no failure counted: the counts compared would all be 0";
   // 11 stacks at 500 Hz and one at 250 Hz for 3 s (ticks at steps 2, 4, … and 4, 8, …)
   EXPECT_EQ(ticks, 11 * (steps / 2) + steps / 4);
   ASSERT_EQ(events_every.size(), events_tenth.size());
