@@ -265,8 +265,11 @@ struct World::VehicleSlot {
   // `readings` are the ring sensor's readings as they are (no override applied to them):
   // while the sensor reports no change and no override exists, they stay so
   bool readings_as_sensed = false;
-  // ring_force_N holds zeros (the snapshot's copy of it, snap_ring_force_zero)
+  // the snapshot's copies are up to date: its ring forces are zeros, its readings are
+  // `readings`, its command is the last tick's (else copied at the next snapshot step)
   bool snap_ring_force_zero = true;
+  bool snap_readings_current = true;
+  bool snap_command_current = true;
   // the pre-update of the step that starts at step count ahead_step (pre-step state,
   // motors, forces on the body) was done at the end of the previous post-update (see
   // WorldDef::pre_update_ahead); -1: not done
@@ -1719,15 +1722,18 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, W
       if (prof) s.stack->set_stage_times(nullptr);
       s.motor_cmd_radps = c.rotor_speed_radps;
       s.motors_enabled = c.motors_enabled;
+      s.snap_command_current = false;
       count_tick(s.health, t, tel.flags, p_W, v_W, R_WB, c.thrust_N, tel.residual);
     } else {
       s.motor_cmd_radps = s.manual_cmd;
       s.motors_enabled = s.manual_enabled;
+      s.snap_command_current = false;
       count_tick(s.health, t, 0u, p_W, v_W, R_WB, 0.0, Vec6::Zero());
     }
     mark(WorldStage::Stack);
   }
-  if (snap && s.health.control_ticks > 0) {  // before the first tick: the command it was added with
+  if (snap && !s.snap_command_current) {  // before the first tick: the command it was added with
+    s.snap_command_current = true;
     if (s.stack) {
       sn.command = s.stack->command();  // the last tick's (held until the next)
     } else {
@@ -1740,8 +1746,11 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, W
     sn.control_tick = tick;
     sn.armed = s.armed;
     sn.rotor_speed_radps = s.rotor_speed_after_radps;
-    sn.ring_reading = s.readings;
-    sn.wind_W_mps = s.wind_W_mps;
+    if (s.wind) sn.wind_W_mps = s.wind_W_mps;  // else zeros, as it was added
+    if (!s.snap_readings_current) {
+      sn.ring_reading = s.readings;
+      s.snap_readings_current = true;
+    }
   }
 }
 
@@ -1815,6 +1824,7 @@ void World::post_update_readings(VehicleSlot& s, double t) {
   for (int i = 0; i < n_sensors; ++i) {
     if (readings[i].active != s.readings[i].active || readings[i].level != s.readings[i].level) {
       s.buttons_changed |= 1u << i;  // the event is emitted after the fan-out, in slot order
+      s.snap_readings_current = false;
     }
     s.readings[i] = readings[i];
   }

@@ -106,7 +106,10 @@ struct WorldDef {
   // Every step's work is done the same, so results do not depend on it: a snapshot at a
   // snapshot step is bit-identical to the one with 1, and World::vehicle_health counts
   // every control tick. A control tick whose measurement and telemetry no snapshot will
-  // show writes them into a per-thread scratch instead. 1 (the default): every step. For
+  // show writes them into a per-thread scratch instead (which tick a snapshot will show is
+  // decided at the tick from the vehicle's control rate: after set_params changes that rate,
+  // snapshots until the vehicle's next tick may show an older tick's measurement and
+  // telemetry, whose t_s says so). 1 (the default): every step. For
   // readers that read at a lower rate (the stress runner: its telemetry rate, 100 Hz =
   // every 10 steps): at 1000 vehicles a snapshot is ~23 of the ~110 cache lines a
   // vehicle-step touches (docs/performance.md §2).
