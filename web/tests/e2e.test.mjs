@@ -186,7 +186,7 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
     await page.fill('input[name=duration_s]', '1.5');
     await page.dispatchEvent('input[name=duration_s]', 'change');
     await page.mouse.click(front.p.x, front.p.y);
-    await waitHook(page, () => window.__phui.feedback('push')?.text.length > 0, undefined, 5000);
+    await waitHook(page, () => window.__phui.feedback('push')?.text.length > 0);  // a server round trip: 15 s under load
     assert.equal((await hook(page, () => window.__phui.feedback('push'))).error, false, 'the push was accepted');
     // the clicked button lights in the 3D scene
     await waitHook(page, ([v, k]) => window.__phui.scene().vehicles.find((x) => x.name === v).buttonsLit[k - 1] === true, [name, front.n], 10_000);
@@ -240,7 +240,7 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
     const name = await hook(page, () => window.__phui.selected());
     await page.fill('input[name=param_sigma]', '0.5');
     await page.dispatchEvent('input[name=param_sigma]', 'change');
-    await waitHook(page, () => window.__phui.feedback('param:sigma')?.text.length > 0, undefined, 5000);
+    await waitHook(page, () => window.__phui.feedback('param:sigma')?.text.length > 0);  // a server round trip: 15 s under load
     assert.equal((await hook(page, () => window.__phui.feedback('param:sigma'))).error, false, 'σ accepted');
     const c = await protocolClient(server.url);
     try {
@@ -262,7 +262,7 @@ describe('web client end-to-end', { timeout: 300_000 }, () => {
     const errorsBefore = (await hook(page, () => window.__phui.errors())).length;
     await page.fill('input[name=param_mu]', '0');
     await page.dispatchEvent('input[name=param_mu]', 'change');
-    await waitHook(page, () => window.__phui.feedback('param:mu')?.error === true, undefined, 5000);
+    await waitHook(page, () => window.__phui.feedback('param:mu')?.error === true);  // a server round trip: 15 s under load
     const fb = await hook(page, () => window.__phui.feedback('param:mu'));
     assert.match(fb.text, /mu_kg/, `the message names the parameter: ${fb.text}`);
     assert.equal(await page.locator('[data-feedback="param:mu"]').isVisible(), true);
