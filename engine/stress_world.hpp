@@ -36,10 +36,13 @@
 // Determinism: the summary's telemetry_hash is FNV-1a over every World event (kind, step,
 // vehicle, avatar, sensor, state, partner), then over each vehicle's own FNV-1a (one
 // 64-bit word per value) of every deterministic telemetry signal (telemetry_signals.hpp, wall-clock columns excluded) at
-// every telemetry tick, in slot order; equal hashes for different thread counts mean
-// identical runs. The rows are read and hashed per vehicle on the World's pool, right
-// after the vehicle's step (World::set_vehicle_observer), like a recorder per vehicle
-// would. Wall-clock numbers (speed, stage times) are never hashed.
+// every telemetry tick (the first control tick at or after t = k / telemetry_rate_Hz,
+// k >= 1), in slot order; equal hashes for different thread counts mean identical runs.
+// The rows are read and hashed per vehicle on the World's pool, right after the vehicle's
+// part of a snapshot step (World::set_vehicle_observer; the World writes snapshots at the
+// rows' steps only: stress_snapshot_every), like a recorder per vehicle would. Stack
+// failures are the World's per-tick counts (World::vehicle_health). Wall-clock numbers
+// (speed, stage times) are never hashed.
 // Not thread-safe (one runner per thread); the World's own pool does the parallel work.
 #include <cstdint>
 #include <functional>
