@@ -546,9 +546,7 @@ const StressSummary& StressRunner::run(const std::function<void(const StressProg
   for (Track& tr : tracks_) {
     const VehicleHealth& vh = world_->vehicle_health(tr.id);
     if (vh.failed()) {
-      s.failures.push_back(VehicleFailure{tr.name, vh.non_finite, vh.bad_measurement, vh.split_fallback,
-                                          vh.mixer_saturated, vh.tilt_limited, vh.pose_invalid,
-                                          vh.first_failure_t_s});
+      s.failures.push_back(VehicleFailure{tr.name, vh});
     }
     s.control_ticks += vh.control_ticks;
     fnv_value(h, tr.hash);
@@ -614,13 +612,13 @@ nlohmann::json StressSummary::to_json() const {
   json fails = json::array();
   for (const VehicleFailure& f : failures) {
     fails.push_back({{"vehicle", f.vehicle},
-                     {"first_t_s", f.first_t_s},
-                     {"non_finite_ticks", f.non_finite},
-                     {"bad_measurement_ticks", f.bad_measurement},
-                     {"split_fallback_ticks", f.split_fallback},
-                     {"mixer_saturated_ticks", f.mixer_saturated},
-                     {"tilt_limited_ticks", f.tilt_limited},
-                     {"pose_invalid_ticks", f.pose_invalid}});
+                     {"first_t_s", f.health.first_failure_t_s},
+                     {"non_finite_ticks", f.health.non_finite},
+                     {"bad_measurement_ticks", f.health.bad_measurement},
+                     {"split_fallback_ticks", f.health.split_fallback},
+                     {"mixer_saturated_ticks", f.health.mixer_saturated},
+                     {"tilt_limited_ticks", f.health.tilt_limited},
+                     {"pose_invalid_ticks", f.health.pose_invalid}});
   }
   json j{
       {"config",

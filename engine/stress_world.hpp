@@ -97,17 +97,10 @@ Result<Scenario> make_stress_scenario(const StressConfig& c, const Scenario* bas
 // hash and every other output are then the same as with 1 (the vehicles tick from step 0).
 int stress_snapshot_every(double physics_dt_s, double control_rate_Hz, double telemetry_rate_Hz);
 
-// Stack failure counts of one vehicle (World::vehicle_health: StackTelemetry::flags of
-// every control tick and the true state).
+// A vehicle whose stack reported a failure, and its counts (World::vehicle_health).
 struct VehicleFailure {
   std::string vehicle;
-  int64_t non_finite = 0;       // ticks with a NaN/inf in the true state or the command
-  int64_t bad_measurement = 0;  // kFlagBadMeasurement
-  int64_t split_fallback = 0;   // kFlagSplitFallback
-  int64_t mixer_saturated = 0;  // kFlagMixerSaturated
-  int64_t tilt_limited = 0;     // kFlagTiltLimited
-  int64_t pose_invalid = 0;     // kFlagPoseInvalid
-  double first_t_s = 0.0;       // first tick with any of the above
+  VehicleHealth health;
 };
 
 // Ours against bare Bullet stepping the same bodies (StressRunner::compare_bare).

@@ -207,8 +207,8 @@ TEST(StressRunner, CountsAreConsistent) {
   EXPECT_EQ(s.vehicles, 6);
   EXPECT_EQ(s.threads, 2);
   for (const VehicleFailure& f : s.failures) {  // saturation may happen; NaN must not
-    EXPECT_EQ(f.non_finite, 0) << f.vehicle;
-    EXPECT_EQ(f.bad_measurement, 0) << f.vehicle;
+    EXPECT_EQ(f.health.non_finite, 0) << f.vehicle;
+    EXPECT_EQ(f.health.bad_measurement, 0) << f.vehicle;
   }
   EXPECT_GT(s.rss_after_MiB, 0.0);
   const nlohmann::json j = s.to_json();
@@ -238,8 +238,7 @@ TEST(StressRunner, SnapshotsAtTheRowsStepsChangeNoResult) {
   ASSERT_EQ(rows.failures.size(), every.failures.size());
   for (size_t i = 0; i < rows.failures.size(); ++i) {
     EXPECT_EQ(rows.failures[i].vehicle, every.failures[i].vehicle);
-    EXPECT_EQ(rows.failures[i].mixer_saturated, every.failures[i].mixer_saturated);
-    EXPECT_EQ(rows.failures[i].first_t_s, every.failures[i].first_t_s);
+    EXPECT_TRUE(rows.failures[i].health == every.failures[i].health) << rows.failures[i].vehicle;
   }
   EXPECT_EQ(rows.to_json()["config"]["snapshot_every_steps"], 10);
 }

@@ -109,9 +109,10 @@ void print_summary(const StressSummary& s) {
         std::printf("    ... and %zu more (see --out)\n", s.failures.size() - 20);
         break;
       }
-      std::printf("    %-10s from t = %.3f s: %lld / %lld / %lld / %lld\n", f.vehicle.c_str(), f.first_t_s,
-                  static_cast<long long>(f.non_finite), static_cast<long long>(f.bad_measurement),
-                  static_cast<long long>(f.split_fallback), static_cast<long long>(f.mixer_saturated));
+      std::printf("    %-10s from t = %.3f s: %lld / %lld / %lld / %lld\n", f.vehicle.c_str(),
+                  f.health.first_failure_t_s, static_cast<long long>(f.health.non_finite),
+                  static_cast<long long>(f.health.bad_measurement), static_cast<long long>(f.health.split_fallback),
+                  static_cast<long long>(f.health.mixer_saturated));
     }
   }
   std::printf("  telemetry hash %016llx, world hash %016llx\n", static_cast<unsigned long long>(s.telemetry_hash),
@@ -263,7 +264,7 @@ int run(int argc, char** argv) {
     std::printf("  summary: %s\n", out_path.c_str());
   }
   for (const VehicleFailure& f : s.failures)
-    if (f.non_finite > 0 || f.bad_measurement > 0) return 1;
+    if (f.health.non_finite > 0 || f.health.bad_measurement > 0) return 1;
   return 0;
 }
 
