@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "vehicles/prefetch.hpp"
+
 namespace phui {
 
 namespace {
@@ -43,10 +45,13 @@ std::string validate_imu_params(const ImuParams& p) {
   return "";
 }
 
-Imu::Imu(const ImuParams& params, uint64_t seed) : params_(params), rng_(seed) {
+Imu::Imu(const ImuParams& params, uint64_t seed) : rng_(seed), params_(params) {
   if (const std::string err = validate_imu_params(params_); !err.empty()) {
     throw std::invalid_argument(err);
   }
+  start_time_s_ = params_.start_time_s;
+  gravity_mps2_ = params_.gravity_mps2;
+  noise_enabled_ = params_.noise_enabled;
   period_s_ = 1.0 / params_.rate_Hz;
   // continuous densities → per-sample σ (white: σ/√Δt; random walk: σ·√Δt)
   sigma_g_d_ = params_.gyro_noise_density_radps_per_sqrtHz / std::sqrt(period_s_);
@@ -67,16 +72,16 @@ bool Imu::step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, cons
     return false;
   }
   last_t_s_ = t_s;
-  const double t_slot = params_.start_time_s + static_cast<double>(next_slot_) * period_s_;
+  const double t_slot = start_time_s_ + static_cast<double>(next_slot_) * period_s_;
   if (t_s + kTimeEps_s < t_slot) return false;
-  next_slot_ = static_cast<int64_t>(std::floor((t_s + kTimeEps_s - params_.start_time_s) / period_s_)) + 1;
+  next_slot_ = static_cast<int64_t>(std::floor((t_s + kTimeEps_s - start_time_s_) / period_s_)) + 1;
 
   // truth: body rates and specific force f_B = R_WBᵀ (a_W + g e3)
   ImuSample s;
   s.t_s = t_s;
   s.gyro_B_radps = omega_B_radps;
-  s.accel_B_mps2 = R_WB.transpose() * (a_W_mps2 + params_.gravity_mps2 * Vec3::UnitZ());
-  if (params_.noise_enabled) {
+  s.accel_B_mps2 = R_WB.transpose() * (a_W_mps2 + gravity_mps2_ * Vec3::UnitZ());
+  if (noise_enabled_) {
     // fixed draw order per sample: gyro white, accel white, gyro bias step, accel bias step
     double n[12];
     rng_.fill_normal(n, 12);
@@ -85,10 +90,11 @@ bool Imu::step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, cons
     b_g_ += sigma_bg_d_ * Vec3(n[6], n[7], n[8]);
     b_a_ += sigma_ba_d_ * Vec3(n[9], n[10], n[11]);
   }
-  last_ = s;
   out = s;
   ++n_samples_;
   return true;
 }
+
+void Imu::prefetch_state() const { prefetch_range(this, &params_); }
 
 }  // namespace phui

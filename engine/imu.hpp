@@ -47,7 +47,7 @@ struct ImuParams {
 // "" when valid, else what is wrong, e.g. "imu.rate_Hz: must be > 0 (got 0)".
 std::string validate_imu_params(const ImuParams& p);
 
-class Imu {
+class alignas(64) Imu {
  public:
   // Throws std::invalid_argument with validate_imu_params()'s message on bad params.
   // seed: typically derive_seed(world_seed, stream::kImu, vehicle_key).
@@ -59,30 +59,37 @@ class Imu {
   bool step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, const Mat3& R_WB,
             ImuSample& out);
 
-  // The last sample produced (valid after the first true step()).
-  const ImuSample& last() const { return last_; }
 
   // The current true biases (ground truth, for scoring the estimator).
   const Vec3& gyro_bias_B_radps() const { return b_g_; }
   const Vec3& accel_bias_B_mps2() const { return b_a_; }
 
   const ImuParams& params() const { return params_; }
+  double gravity_mps2() const { return gravity_mps2_; }  // params().gravity_mps2, on step()'s lines
+  // Cache hint (vehicles/prefetch.hpp; changes nothing): the lines step() touches.
+  void prefetch_state() const;
   int64_t sample_count() const { return n_samples_; }
   int64_t rejected_inputs() const { return n_rejected_; }
 
  private:
-  ImuParams params_;
+  // Layout: what step() reads and writes first, on three cache lines (the class is
+  // 64-byte aligned; the three parameters it reads are copied out of params_), then
+  // params_, which only the constructor and params() read. Five lines per vehicle-step
+  // were two parameter lines and the state behind them.
+  double start_time_s_ = 0.0;   // params_.start_time_s
+  double gravity_mps2_ = 0.0;   // params_.gravity_mps2
   double period_s_ = 0.0;
   double sigma_g_d_ = 0.0, sigma_a_d_ = 0.0;    // discrete white-noise σ per sample
   double sigma_bg_d_ = 0.0, sigma_ba_d_ = 0.0;  // discrete bias increment σ per sample
+  bool noise_enabled_ = true;   // params_.noise_enabled
   Rng rng_;
   Vec3 b_g_ = Vec3::Zero();
   Vec3 b_a_ = Vec3::Zero();
-  ImuSample last_;
   int64_t next_slot_ = 0;
   double last_t_s_ = -1e300;
   int64_t n_samples_ = 0;
   int64_t n_rejected_ = 0;
+  ImuParams params_;
 };
 
 }  // namespace phui

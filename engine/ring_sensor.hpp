@@ -18,7 +18,7 @@
 
 namespace phui {
 
-class RingSensor {
+class alignas(64) RingSensor {
  public:
   explicit RingSensor(const RingParams& ring);
 

@@ -51,6 +51,10 @@ VehiclePlant::VehiclePlant(std::shared_ptr<const VehicleModel> model, const Plan
   motor_alpha_ = params.motor_tau_s > 0.0 ? std::exp(-physics_dt_s / params.motor_tau_s) : 0.0;
   omega_hover_ = std::sqrt(params.mass_kg * gravity_mps2 / (kNumRotors * params.k_f_N_per_radps2));
   omega_.fill(def.start_rotors_at_hover ? omega_hover_ : 0.0);
+  model_ptr_ = model_.get();
+  body_ptr_ = body_.get();
+  rotor_drag_ = def_.rotor_drag;
+  ground_effect_ = def_.ground_effect;
 }
 
 VehiclePlant::~VehiclePlant() = default;
@@ -60,11 +64,11 @@ void VehiclePlant::step_motors(const std::array<double, kNumRotors>& omega_cmd_r
   for (int i = 0; i < kNumRotors; ++i) {
     double c = 0.0;
     if (enabled) {
-      c = std::isfinite(omega_cmd_radps[i]) ? omega_cmd_radps[i] : model_->params.omega_min_radps;
-      c = std::clamp(c, model_->params.omega_min_radps, model_->params.omega_max_radps);
+      c = std::isfinite(omega_cmd_radps[i]) ? omega_cmd_radps[i] : model_ptr_->params.omega_min_radps;
+      c = std::clamp(c, model_ptr_->params.omega_min_radps, model_ptr_->params.omega_max_radps);
     }
     const double w = c + (omega_[i] - c) * motor_alpha_;
-    omega_[i] = std::clamp(w, 0.0, model_->params.omega_max_radps);
+    omega_[i] = std::clamp(w, 0.0, model_ptr_->params.omega_max_radps);
   }
 }
 
@@ -75,21 +79,21 @@ RotorWrench VehiclePlant::rotor_wrench(const Vec3& p_W_m, const Mat3& R_WB, cons
   RotorWrench w;
   Vec3 extra_F_B = Vec3::Zero();
   Vec3 extra_tau_B = Vec3::Zero();
-  const bool ground_effect = def_.ground_effect && std::isfinite(ground_z_m);
+  const bool ground_effect = ground_effect_ && std::isfinite(ground_z_m);
   // rotor drag in B: the hub's air velocity is Rᵀ(v − wind) + ω_B × r_i, and its part in
   // the rotor plane (⊥ z_B) is its x, y components
   Vec3 v_air_B = Vec3::Zero(), omega_B = Vec3::Zero();
-  if (def_.rotor_drag) {
+  if (rotor_drag_) {
     v_air_B.noalias() = R_WB.transpose() * (v_W_mps - wind_W_mps);
     omega_B.noalias() = R_WB.transpose() * omega_W_radps;
   }
   for (int i = 0; i < kNumRotors; ++i) {
-    const RotorParams& r = model_->params.rotors[i];
+    const RotorParams& r = model_ptr_->params.rotors[i];
     const double u = omega_[i] * omega_[i];
-    const double T = model_->params.k_f_N_per_radps2 * u;
+    const double T = model_ptr_->params.k_f_N_per_radps2 * u;
     w.thrust_N += T;
     w.torque_B_Nm += r.position_B_m.cross(Vec3(0.0, 0.0, T));
-    w.torque_B_Nm.z() += -r.spin * model_->params.k_m_Nm_per_radps2 * u;
+    w.torque_B_Nm.z() += -r.spin * model_ptr_->params.k_m_Nm_per_radps2 * u;
 
     Vec3 F_extra_B = Vec3::Zero();
     if (ground_effect) {
@@ -101,7 +105,7 @@ RotorWrench VehiclePlant::rotor_wrench(const Vec3& p_W_m, const Mat3& R_WB, cons
       const double excess = four_z > rp ? std::min(rp * rp / (four_z * four_z - rp * rp), max_excess) : max_excess;
       F_extra_B.z() += excess * T;
     }
-    if (def_.rotor_drag) {
+    if (rotor_drag_) {
       const Vec3 v_hub_B = v_air_B + omega_B.cross(r.position_B_m);
       const double c = -def_.rotor_drag_Ns_per_m_radps * omega_[i];
       F_extra_B.x() += c * v_hub_B.x();
@@ -116,19 +120,19 @@ RotorWrench VehiclePlant::rotor_wrench(const Vec3& p_W_m, const Mat3& R_WB, cons
 }
 
 void VehiclePlant::prefetch_plant() const {
-  prefetch_object(this);  // plant options, motors (the params are shared: in cache)
+  prefetch(this);  // the first line: all a step reads here (the params are shared: in cache)
 }
 
 void VehiclePlant::prefetch_body_state() const {
-  const btRigidBody* b = body_.get();
+  const btRigidBody* b = body_ptr_;
   prefetch(&b->getWorldTransform(), sizeof(btTransform));
   prefetch(&b->getLinearVelocity(), sizeof(btVector3));
   prefetch(&b->getAngularVelocity(), sizeof(btVector3));
 }
 
-Vec3 VehiclePlant::p_W_m() const { return to_eigen(body_->getWorldTransform().getOrigin()); }
-Mat3 VehiclePlant::R_WB() const { return to_eigen(body_->getWorldTransform().getBasis()); }
-Vec3 VehiclePlant::v_W_mps() const { return to_eigen(body_->getLinearVelocity()); }
-Vec3 VehiclePlant::omega_W_radps() const { return to_eigen(body_->getAngularVelocity()); }
+Vec3 VehiclePlant::p_W_m() const { return to_eigen(body_ptr_->getWorldTransform().getOrigin()); }
+Mat3 VehiclePlant::R_WB() const { return to_eigen(body_ptr_->getWorldTransform().getBasis()); }
+Vec3 VehiclePlant::v_W_mps() const { return to_eigen(body_ptr_->getLinearVelocity()); }
+Vec3 VehiclePlant::omega_W_radps() const { return to_eigen(body_ptr_->getAngularVelocity()); }
 
 }  // namespace phui

@@ -39,7 +39,7 @@ struct RotorWrench {
   Vec3 extra_torque_B_Nm = Vec3::Zero();  // their moment about the CoM (B)
 };
 
-class VehiclePlant {
+class alignas(64) VehiclePlant {
  public:
   // `params` are the PLANT's (true) parameters; validated by the caller. `shape`: the
   // collision shape of this geometry (VehicleShapeCache::get(params, def)); null: the
@@ -58,9 +58,9 @@ class VehiclePlant {
   VehiclePlant(const VehiclePlant&) = delete;
   VehiclePlant& operator=(const VehiclePlant&) = delete;
 
-  btRigidBody* body() { return body_.get(); }
-  const btRigidBody* body() const { return body_.get(); }
-  const VehicleParams& params() const { return model_->params; }
+  btRigidBody* body() { return body_ptr_; }
+  const btRigidBody* body() const { return body_ptr_; }
+  const VehicleParams& params() const { return model_ptr_->params; }
   const PlantDef& def() const { return def_; }
 
   // compound child indices: [0] body, [1..4] arms, [ring_first, ring_first + n) ring
@@ -90,22 +90,31 @@ class VehiclePlant {
   Vec3 omega_W_radps() const;
 
   // Cache hints (vehicles/prefetch.hpp; never change a result; addresses only):
-  // prefetch_plant() this object, what the motors, the rotor wrench and the truth read
+  // prefetch_plant() this object's first line, what the motors and the rotor wrench read
   // besides its (shared) params; prefetch_body_state()
   // the body's pose and velocities (what the accessors above read).
   void prefetch_plant() const;
   void prefetch_body_state() const;
 
  private:
+  // Layout: the first cache line (the class is 64-byte aligned) holds everything a physics
+  // step reads here (the motors and the rotor wrench): the model and body pointers, the
+  // motor lag and speeds, the two aerodynamic switches (copies of def_'s). One line per
+  // vehicle-step instead of the three that the declaration order of the parts gave.
+  const VehicleModel* model_ptr_ = nullptr;  // model_.get()
+  btRigidBody* body_ptr_ = nullptr;          // body_.get()
+  double motor_alpha_ = 0.0;                 // exp(−dt/τ_m)
+  std::array<double, kNumRotors> omega_{};
+  bool rotor_drag_ = false;     // def_.rotor_drag
+  bool ground_effect_ = false;  // def_.ground_effect
+
   std::shared_ptr<const VehicleModel> model_;  // params (shared by plants with equal ones)
   PlantDef def_;
   std::shared_ptr<VehicleShape> shape_;  // before body_: outlives it
   std::unique_ptr<btRigidBody> body_;
   int ring_first_ = 0;
   int ring_count_ = 0;
-  double motor_alpha_ = 0.0;  // exp(−dt/τ_m)
   double omega_hover_ = 0.0;
-  std::array<double, kNumRotors> omega_{};
 };
 
 }  // namespace phui

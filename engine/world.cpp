@@ -205,6 +205,23 @@ struct World::Impl {
   std::unique_ptr<btBoxShape> ground_shape;
   std::unique_ptr<btRigidBody> ground;
   VehicleShapeCache shapes;  // one compound shape per vehicle geometry (vehicle_shape.hpp)
+  // one copy per distinct airframe drag (VehicleSlot::drag): a swarm's vehicles read one
+  // copy that stays in cache, not 80 bytes of each one's definition
+  std::vector<std::shared_ptr<const DragParams>> drag_params;
+
+  // (drag parameters) => the shared copy of equal ones (made when there is none)
+  std::shared_ptr<const DragParams> drag_params_for(const DragParams& d) {
+    auto same = [&d](const DragParams& e) {
+      return e.air_density_kgpm3 == d.air_density_kgpm3 && e.drag_coefficient == d.drag_coefficient &&
+             e.area_horizontal_m2 == d.area_horizontal_m2 && e.area_vertical_m2 == d.area_vertical_m2 &&
+             e.center_of_pressure_B_m == d.center_of_pressure_B_m && e.rotational_damping_Nms == d.rotational_damping_Nms;
+    };
+    std::erase_if(drag_params, [](const std::shared_ptr<const DragParams>& p) { return p.use_count() == 1; });
+    for (const auto& p : drag_params) {
+      if (same(*p)) return p;
+    }
+    return drag_params.emplace_back(std::make_shared<const DragParams>(d));
+  }
 };
 
 // Profiling accumulators of one pool worker (own cache lines: no false sharing).
@@ -232,10 +249,18 @@ struct alignas(64) World::WorkerScratch {
 // thread, in the same order, so the result is the same).
 constexpr int kRingContactBuffer = 32;
 
-// Layout: what every step touches first (pointers, pre-step state, accumulators, event
-// bookkeeping), then the snapshot, then the cold definition; World::prefetch_vehicle_slot
-// relies on this order to fetch a vehicle's hot lines ahead of its turn.
-struct World::VehicleSlot {
+// Layout (64-byte aligned): what every step touches first (pointers, pre-step state,
+// accumulators, event bookkeeping), then the snapshot, then the cold definition;
+// World::prefetch_vehicle_slot relies on this order to fetch a vehicle's hot lines ahead
+// of its turn.
+struct alignas(64) World::VehicleSlot {
+  // HIL button presses (add_button_override)
+  struct ButtonOverride {
+    double from_s = 0.0, to_s = 0.0;
+    uint32_t mask = 0;
+    uint8_t level = 1;
+  };
+
   bool alive = false;
   uint32_t generation = 0;
   std::unique_ptr<VehiclePlant> plant;  // its params() are the plant's (true) params
@@ -247,7 +272,9 @@ struct World::VehicleSlot {
   std::unique_ptr<Imu> imu;
   std::unique_ptr<StateEstimator> estimator;
   std::unique_ptr<Wind> wind;
+  std::shared_ptr<const DragParams> drag;  // def.drag (shared), null without def.airframe_drag
   std::vector<Disturbance> disturbances;  // reserved
+  std::vector<ButtonOverride> button_overrides;  // every step asks whether there are any
   int steps_per_tick = 1;
   int n_sensors = 0;  // on its ring (snap.n_sensors)
   int64_t first_step = 0;  // step count when added (control ticks are counted from here)
@@ -285,12 +312,7 @@ struct World::VehicleSlot {
   bool motors_enabled = false;                            // now (the stack's last, or manual)
   std::array<double, kNumRotors> rotor_speed_after_radps{};  // motor speeds after the last step
   std::array<SensorReading, kMaxSensors> readings{};      // the ring's, overrides applied
-  Vec3 wind_W_mps = Vec3::Zero();                         // the wind of the current step
   VehicleHealth health;                                   // every control tick counted
-
-  // manual control
-  std::array<double, kNumRotors> manual_cmd{};
-  bool manual_enabled = false;
 
   // pre-step state and the known (non-contact) forces of this step
   Vec3 p0 = Vec3::Zero(), v0 = Vec3::Zero(), w0_W = Vec3::Zero();
@@ -302,17 +324,16 @@ struct World::VehicleSlot {
   Vec3 tau_int_B = Vec3::Zero();
   Vec3 F_contact_W = Vec3::Zero();  // all Bullet contacts
   Vec3 tau_contact_W = Vec3::Zero();  // about p0 in W
+
+  // in wind only (what the snapshot shows, see above)
+  Vec3 wind_W_mps = Vec3::Zero();  // the wind of the current step
+  // manual control (VehicleControl::Manual)
+  std::array<double, kNumRotors> manual_cmd{};
+  bool manual_enabled = false;
+
   RingLoad ring_load;
   // true pressing force of each button this step (zeros when ring_force_zero)
   std::array<double, kMaxSensors> ring_force_N{};
-
-  // HIL button presses (add_button_override)
-  struct ButtonOverride {
-    double from_s = 0.0, to_s = 0.0;
-    uint32_t mask = 0;
-    uint8_t level = 1;
-  };
-  std::vector<ButtonOverride> button_overrides;
 
   // ring contact forces (B) of this step (n_ring_F of them), gathered from the manifolds
   // on the calling thread, applied to the ring model in the parallel section in manifold
@@ -368,15 +389,12 @@ struct World::QueuedCommand {
 };
 
 void World::prefetch_vehicle_slot(const VehicleSlot& s, bool post) const {
-  // (slot) => its hot lines requested: header, the drag params (pre, and post for the
-  // pre-update ahead) and at a snapshot step the snapshot's state and the nominal params
-  // used by the truth (post); see VehicleSlot's layout
-  prefetch_range(&s, &s.ring_load);
-  prefetch_range(&s.button_overrides, &s.ring_F_B);
+  // (slot) => its hot lines requested: the header and at a snapshot step the snapshot's
+  // state and the nominal params used by the truth (post); see VehicleSlot's layout
+  prefetch_range(&s, &s.wind_W_mps);
+  if (s.wind || !s.stack) prefetch_range(&s.wind_W_mps, &s.ring_load);
   const bool ring_loaded = !s.ring_load_zero || !s.ring_force_zero;  // else neither is touched
   if (ring_loaded) prefetch(&s.ring_load, sizeof(RingLoad) + sizeof(s.ring_force_N));
-  prefetch(&s.def.drag, sizeof(DragParams));
-  prefetch(&s.def.airframe_drag);
   if (!post || !snapshot_now_) return;
   const VehicleSnapshot& sn = s.snap;
   prefetch_range(&sn, &sn.measurement);
@@ -419,7 +437,7 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
   if (!post) return;
   s.ring_sensor->prefetch_head();
   if (s.mocap) s.mocap->prefetch_state();
-  if (s.imu) prefetch_object(s.imu.get());
+  if (s.imu) s.imu->prefetch_state();
   if (s.estimator) s.estimator->prefetch_state();
   if (s.control_tick_at(step)) {  // measurement and stack
     if (snapshot_shows_tick(s, step)) prefetch(&s.snap.measurement, sizeof(Measurement) + sizeof(StackTelemetry));
@@ -650,6 +668,7 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
   const WindParams& wp = def_.wind;
   const bool still_air = wp.mean_W_mps.isZero(0.0) && wp.wind_speed_at_6m_mps == 0.0 && wp.gusts.empty();
   if (!still_air) s.wind = std::make_unique<Wind>(wp, derive_seed(def_.seed, stream::kWind, key), t_now);
+  if (def.airframe_drag) s.drag = impl_->drag_params_for(def.drag);
   s.disturbances = def.disturbances;
   s.disturbances.reserve(std::max<size_t>(16, def.disturbances.size()));
   s.manual_cmd = s.plant->rotor_speed_radps();
@@ -1322,8 +1341,8 @@ void World::pre_step_forces(VehicleSlot& s, double t) const {
     s.F_known_W += dist.F_W_N;
     s.tau_known_B += dist.torque_about_com_B_Nm;
   }
-  if (s.def.airframe_drag) {
-    const DragWrench dw = aerodynamic_drag(s.def.drag, wind, s.v0, s.R0, s.R0.transpose() * s.w0_W);
+  if (s.drag) {
+    const DragWrench dw = aerodynamic_drag(*s.drag, wind, s.v0, s.R0, s.R0.transpose() * s.w0_W);
     F_W += dw.F_W_N;
     tau_B += dw.tau_B_Nm;
     s.F_known_W += dw.F_W_N;
@@ -1679,7 +1698,7 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, W
     ImuSample imu;
     // the IMU model adds g_imu e3; give it a_W − g_W − g_imu e3 so that it measures the
     // specific force R_WBᵀ (a_W − g_W) for any world gravity
-    const Vec3 a_for_imu = a_W - g_W - s.imu->params().gravity_mps2 * Vec3::UnitZ();
+    const Vec3 a_for_imu = a_W - g_W - s.imu->gravity_mps2() * Vec3::UnitZ();
     const bool sampled = s.imu->step(t, omega_B, a_for_imu, R_WB, imu);
     mark(WorldStage::Sensors);
     if (sampled) s.estimator->on_imu(imu);

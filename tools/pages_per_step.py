@@ -49,7 +49,8 @@ def step_entry(binary):
 
 def trace_steps(binary, entry, vehicles, duration, skip, extra_args=()):
     """(binary, World::step's address, vehicle count, seconds, steps to skip, more phui
-    stress arguments) => for each counted step, the data addresses it accessed (a list)."""
+    stress arguments) => for each counted step, the data accesses it made (a list of
+    (address, bytes))."""
     marker = "I  %08x," % entry
     trace_r, trace_w = os.pipe()  # valgrind writes its log (the trace) here, not to stderr
     cmd = ["valgrind", "--tool=lackey", "--trace-mem=yes", f"--log-fd={trace_w}", binary, "stress", "-n",
@@ -73,7 +74,7 @@ def trace_steps(binary, entry, vehicles, duration, skip, extra_args=()):
         comma = line.find(",", 3)
         if comma < 0:
             continue
-        addresses.append(int(line[3:comma], 16))
+        addresses.append((int(line[3:comma], 16), int(line[comma + 1:])))
     trace.close()
     if proc.wait() != 0:
         sys.exit(f"pages_per_step: valgrind exited with {proc.returncode} for {vehicles} vehicles")
@@ -84,7 +85,7 @@ def measure(binary, entry, vehicles, duration, skip):
     (steps counted, mean pages per step, mean lines per step)."""
     counts = []
     for addresses in trace_steps(binary, entry, vehicles, duration, skip):
-        counts.append((len({a >> 12 for a in addresses}), len({a >> 6 for a in addresses})))
+        counts.append((len({a >> 12 for a, _ in addresses}), len({a >> 6 for a, _ in addresses})))
     if not counts:
         sys.exit(f"pages_per_step: no complete step after skipping {skip} ({vehicles} vehicles, {duration} s)")
     n = len(counts)
@@ -112,6 +113,7 @@ def by_object(binary, entry, vehicles, duration, skip):
         regions = None
         steps = 0
         lines_of = collections.Counter()  # object => lines touched, summed over steps
+        bytes_of = collections.Counter()  # object => distinct bytes touched, summed over steps
         pages_of = collections.Counter()  # object => (vehicle, page) pairs, summed over steps
         vehicle_pages = other_pages = 0
         touched = collections.defaultdict(collections.Counter)  # object => line offset => steps
@@ -120,13 +122,15 @@ def by_object(binary, entry, vehicles, duration, skip):
                 regions = read_memory_map(map_path)
                 starts = [r[0] for r in regions]
             step_lines, step_pages = collections.defaultdict(set), collections.defaultdict(set)
+            step_bytes = collections.defaultdict(set)
             in_vehicles, elsewhere = set(), set()
-            for a in addresses:
+            for a, size in addresses:
                 i = bisect.bisect_right(starts, a) - 1
                 if i >= 0 and a < regions[i][0] + regions[i][1]:
                     start, _, name, v = regions[i]
                     step_lines[name].add((v, (a - start) >> 6))
                     step_pages[name].add((v, a >> 12))
+                    step_bytes[name].update((v, a + k) for k in range(size))
                     in_vehicles.add(a >> 12)
                 else:
                     elsewhere.add(a >> 12)
@@ -137,18 +141,22 @@ def by_object(binary, entry, vehicles, duration, skip):
                     touched[name][offset] += 1
             for name, ps in step_pages.items():
                 pages_of[name] += len(ps)
+            for name, bs in step_bytes.items():
+                bytes_of[name] += len(bs)
             vehicle_pages += len(in_vehicles)
             other_pages += len(elsewhere - in_vehicles)
     if not steps:
         sys.exit(f"pages_per_step: no complete step after skipping {skip} ({vehicles} vehicles, {duration} s)")
     per = steps * vehicles
-    print(f"{vehicles} vehicles, {steps} steps: the vehicles' objects {vehicle_pages / per:.2f} pages and "
-          f"{sum(lines_of.values()) / per:.1f} lines per vehicle-step; {other_pages / steps:.0f} other pages per step")
-    print(f"{'object':18s} {'lines':>6s} {'pages':>6s}  lines touched in at least half of the steps (offset/64 B)")
+    print(f"{vehicles} vehicles, {steps} steps: the vehicles' objects {vehicle_pages / per:.2f} pages, "
+          f"{sum(lines_of.values()) / per:.1f} lines and {sum(bytes_of.values()) / per:.0f} distinct bytes "
+          f"(= {sum(bytes_of.values()) / per / 64:.1f} lines' worth) per vehicle-step; "
+          f"{other_pages / steps:.0f} other pages per step")
+    print(f"{'object':18s} {'lines':>6s} {'bytes':>6s} {'pages':>6s}  lines touched in at least half of the steps (offset/64 B)")
     sizes = {r[2]: r[1] for r in regions}
     for name in sorted(lines_of, key=lambda k: -lines_of[k]):
         hot = sorted(o for o, c in touched[name].items() if c >= steps / 2)
-        print(f"{name:18s} {lines_of[name] / per:6.1f} {pages_of[name] / per:6.2f}  "
+        print(f"{name:18s} {lines_of[name] / per:6.1f} {bytes_of[name] / per:6.0f} {pages_of[name] / per:6.2f}  "
               f"{compress(hot)} of {(sizes[name] + 63) // 64}")
 
 

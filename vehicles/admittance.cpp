@@ -108,7 +108,11 @@ const AdmittanceOutput& Admittance::step(const AdmittanceParams& params, const A
     mu[k] = std::isfinite(params.mu_kg[k]) ? std::max(params.mu_kg[k], 1e-6) : 1.0;
     delta[k] = std::isfinite(params.delta_Nspm[k]) ? std::max(params.delta_Nspm[k], 0.0) : 0.0;
     sigma[k] = std::isfinite(params.sigma_Npm[k]) ? std::max(params.sigma_Npm[k], 0.0) : 0.0;
-    Transition& tr = transition_[k];
+    // an axis with the same (μ, δ, σ) as an earlier one uses that one's transition (the
+    // same function of the same numbers): isotropic gains touch one Transition, not three
+    int j = 0;
+    while (j < k && !(mu[j] == mu[k] && delta[j] == delta[k] && sigma[j] == sigma[k])) ++j;
+    Transition& tr = transition_[j];
     if (tr.dt != dt_s || tr.mu != mu[k] || tr.delta != delta[k] || tr.sigma != sigma[k]) {
       Mat3 M;
       M << 0.0, 1.0, 0.0,

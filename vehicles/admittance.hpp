@@ -82,7 +82,8 @@ class Admittance {
 
  private:
   // exp of the per-axis system matrix for the last (dt, μ, δ, σ): recomputed only when
-  // those change (a matrix exponential costs ~1 µs per axis)
+  // those change (a matrix exponential costs ~1 µs per axis); an axis whose (μ, δ, σ) equal
+  // an earlier axis's uses that axis's entry
   struct Transition {
     double dt = -1.0, mu = 0.0, delta = 0.0, sigma = 0.0;
     Mat3 E = Mat3::Identity();

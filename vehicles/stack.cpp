@@ -89,7 +89,7 @@ AdmittanceInput desired_input(const DesiredState& d, const Vec3& F_int_W) {
 
 }  // namespace
 
-struct Stack::Impl {
+struct alignas(64) Stack::Impl {
   std::shared_ptr<const VehicleModel> model;  // params and mixer, shared by identical vehicles
   ResidualObserver observer;
   TrajectoryGenerator trajectory;

@@ -275,8 +275,13 @@ void StateEstimator::consume_front() {
   const bool known = has_mean_after(0);
   ++(known ? stats_.core_means_reused : stats_.core_means_computed);
   predict_core(s.t_s, u, interval_uses_imu(core_.u, u, s.t_s - core_.t), known ? &mean_after(0) : nullptr);
+  pop_front();
+}
+
+void StateEstimator::pop_front() {
   buf_head_ = (buf_head_ + 1) % kEstimatorImuBuffer;
   --buf_size_;
+  if (buf_size_ > 0) front_t_s_ = buf(0).t_s;
 }
 
 // Core to time t: whole IMU intervals first, then the part of the straddling interval
@@ -389,12 +394,11 @@ void StateEstimator::prefetch_state() const {
 
 void StateEstimator::prefetch_buffer() const {
   prefetch_object(&buf_[(buf_head_ + buf_size_) % kEstimatorImuBuffer]);
-  if (buf_size_ > 0) prefetch_object(&buf(0));
 }
 
 void StateEstimator::prefetch_update() const {
   prefetch_range(&core_.p, &params_ + 1);  // the core, then the parameters a pose reads
-  for (int i = 1; i < buf_size_; ++i) prefetch_object(&buf(i));
+  for (int i = 0; i < buf_size_; ++i) prefetch_object(&buf(i));
   for (int i = std::max(0, buf_size_ - kEstimatorMeanCache); i < buf_size_; ++i) prefetch_object(&mean_after(i));
 }
 
@@ -422,18 +426,17 @@ void StateEstimator::on_imu(const ImuSample& s) {
       consume_front();
       ++stats_.imu_forced_core;
     } else {  // before the first pose: keep only the newest samples
-      buf_head_ = (buf_head_ + 1) % kEstimatorImuBuffer;
-      --buf_size_;
+      pop_front();
     }
   }
-  buf_[(buf_head_ + buf_size_) % kEstimatorImuBuffer] = s;
-  ++buf_size_;
+  buf_[(buf_head_ + buf_size_) % kEstimatorImuBuffer].s = s;
+  if (++buf_size_ == 1) front_t_s_ = s.t_s;
   last_imu_ = s;
   have_imu_ = true;
   if (!initialized_) return;
 
   // the core never lags more than max_pose_delay_s behind the newest IMU sample
-  while (buf_size_ > 1 && buf(0).t_s < s.t_s - hot_.max_pose_delay_s) consume_front();
+  while (buf_size_ > 1 && front_t_s_ < s.t_s - hot_.max_pose_delay_s) consume_front();
 
   // output: one more interval (identical to what recompute_output() would do; out_ is
   // never behind the core, see advance_core_to/recompute_output)
@@ -493,8 +496,7 @@ void StateEstimator::initialize(double t0, const Vec3& p_W_m, const Vec3& v_W_mp
   Input prev;  // the newest IMU sample at or before t0 (if recent): the core's input at t0
   while (buf_size_ > 0 && buf(0).t_s <= t0 + kTimeEps_s) {
     if (t0 - buf(0).t_s <= hot_.imu_timeout_s) prev = input_of(buf(0));
-    buf_head_ = (buf_head_ + 1) % kEstimatorImuBuffer;
-    --buf_size_;
+    pop_front();
   }
   core_ = Core{};
   core_.t = t0;

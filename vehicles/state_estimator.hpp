@@ -168,7 +168,7 @@ class StateEstimator {
   // Cache hints (never change a result): prefetch_state() asks for what every IMU sample
   // touches (parameters, output, bookkeeping, the core's time and biases; the truth in
   // PassThrough); prefetch_buffer(), once that is in cache, for the buffer slot the next
-  // IMU sample goes to and the oldest one; prefetch_update(), once that is in cache, for
+  // IMU sample goes to; prefetch_update(), once that is in cache, for
   // what a pose arriving now touches besides: the core's mean and covariance, the
   // parameters and the buffered samples.
   void prefetch_state() const;
@@ -236,12 +236,13 @@ class StateEstimator {
   void predict_core(double t_to, const Input& u_to, bool use_imu, const Mean* known = nullptr);
   void advance_core_to(double t_s);
   void consume_front();
+  void pop_front();  // drops the oldest buffered sample (keeps front_t_s_)
   void update_core(const PoseSample& s);
   void recompute_output();
   void keep_mean_after(int i);  // out_'s mean as the mean after buffered sample i
   void filter_outputs(const ImuSample& s, double dt);
 
-  const ImuSample& buf(int i) const { return buf_[(buf_head_ + i) % kEstimatorImuBuffer]; }
+  const ImuSample& buf(int i) const { return buf_[(buf_head_ + i) % kEstimatorImuBuffer].s; }
   // the output's mean after buffered sample i; valid for the newest kEstimatorMeanCache
   Mean& mean_after(int i) { return means_[(buf_head_ + i) % kEstimatorImuBuffer % kEstimatorMeanCache]; }
   const Mean& mean_after(int i) const { return const_cast<StateEstimator*>(this)->mean_after(i); }
@@ -275,6 +276,9 @@ class StateEstimator {
   bool reuse_output_means_ = true;
   int buf_head_ = 0;
   int buf_size_ = 0;
+  // buf(0).t_s while buf_size_ > 0: every IMU sample compares it with the core's lag limit,
+  // and this line is in cache where the oldest sample's is not
+  double front_t_s_ = 0.0;
   double last_pose_t_s_ = -1e300;  // capture time of the newest accepted pose
   ImuSample last_imu_;             // newest accepted IMU sample
   Output out_;
@@ -285,7 +289,12 @@ class StateEstimator {
   Vec3 omega_lp_ = Vec3::Zero();
   Vec3 accel_lp_ = Vec3::Zero();
   StateEstimate truth_;  // PassThrough
-  std::array<ImuSample, kEstimatorImuBuffer> buf_{};
+  // one sample per cache line (56 bytes padded to 64): an IMU sample writes one line, and a
+  // pose reads one per buffered sample, where packed samples straddle two lines 7 times in 8
+  struct alignas(64) Buffered {
+    ImuSample s;
+  };
+  std::array<Buffered, kEstimatorImuBuffer> buf_{};
   std::array<Mean, kEstimatorMeanCache> means_{};
 };
 
