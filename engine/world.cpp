@@ -209,13 +209,11 @@ struct World::Impl {
   // copy that stays in cache, not 80 bytes of each one's definition
   std::vector<std::shared_ptr<const DragParams>> drag_params;
 
-  // (drag parameters) => the shared copy of equal ones (made when there is none)
+  // (drag parameters) => the shared copy of bit-equal ones (made when there is none; bit
+  // for bit, so that a shared copy computes exactly what the vehicle's own would, −0 too)
   std::shared_ptr<const DragParams> drag_params_for(const DragParams& d) {
-    auto same = [&d](const DragParams& e) {
-      return e.air_density_kgpm3 == d.air_density_kgpm3 && e.drag_coefficient == d.drag_coefficient &&
-             e.area_horizontal_m2 == d.area_horizontal_m2 && e.area_vertical_m2 == d.area_vertical_m2 &&
-             e.center_of_pressure_B_m == d.center_of_pressure_B_m && e.rotational_damping_Nms == d.rotational_damping_Nms;
-    };
+    static_assert(sizeof(DragParams) == 10 * sizeof(double), "DragParams: 4 doubles and 2 Vec3, no padding");
+    auto same = [&d](const DragParams& e) { return std::memcmp(&e, &d, sizeof(DragParams)) == 0; };
     std::erase_if(drag_params, [](const std::shared_ptr<const DragParams>& p) { return p.use_count() == 1; });
     for (const auto& p : drag_params) {
       if (same(*p)) return p;

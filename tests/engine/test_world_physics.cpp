@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/wind.hpp"
 #include "engine/world.hpp"
 #include "vehicles/vehicle_params.hpp"
 
@@ -607,6 +608,42 @@ TEST(WorldPhysics, SameSeedIsBitIdenticalAndSeedsMatterWithNoise) {
 // for a swarm); a vehicle with other params, or tuned to other params, gets its own, and
 // the shared one is not changed for the others. Sharing changes no result: the same
 // vehicle flies the same whether its model is shared or not.
+TEST(WorldPhysics, EachVehicleFeelsItsOwnAirframeDrag) {
+  // The World keeps one copy of equal drag parameters for all vehicles that have them. In a
+  // steady wind, with no gravity, the only non-rotor force on a vehicle at rest is its
+  // airframe drag (the truth's F_phys): each must feel its own (the drag is linear in C_d),
+  // none where it is off, and two with equal parameters the same, bit for bit.
+  WorldDef wd = zero_g_world();
+  wd.wind.mean_W_mps = Vec3(4.0, -1.0, 0.5);
+  World w(wd);
+  auto in_wind = [](const std::string& name, double x, bool drag, double c_d) {
+    VehicleDef d = manual_vehicle(name, Vec3(x, 0.0, 1.0), false);
+    d.airframe_drag = drag;
+    d.drag.drag_coefficient = c_d;
+    return d;
+  };
+  const VehicleDef defs[] = {in_wind("cd1", 0.0, true, 1.0), in_wind("cd2", 3.0, true, 2.0),
+                             in_wind("off", 6.0, false, 1.0), in_wind("cd1_again", 9.0, true, 1.0)};
+  std::vector<VehicleId> ids;
+  for (const VehicleDef& d : defs) {
+    const auto id = w.add_vehicle(d);
+    ASSERT_TRUE(id) << id.error();
+    ids.push_back(id.value());
+  }
+  w.step();
+  auto F_phys = [&](size_t i) { return w.vehicle(ids[i]).phys_true.F_W_N; };
+  for (size_t i = 0; i < ids.size(); ++i) {
+    const Vec3 F_expected = defs[i].airframe_drag ? aerodynamic_drag(defs[i].drag, wd.wind.mean_W_mps, Vec3::Zero(),
+                                                                      Mat3::Identity(), Vec3::Zero()).F_W_N
+                                                  : Vec3::Zero();
+    EXPECT_NEAR((F_phys(i) - F_expected).norm(), 0.0, 1e-12 * (1.0 + F_expected.norm())) << defs[i].name;
+  }
+  EXPECT_GT(F_phys(0).norm(), 0.01) << "the wind must push";
+  EXPECT_NEAR((F_phys(1) - 2.0 * F_phys(0)).norm(), 0.0, 1e-12 * F_phys(0).norm());
+  EXPECT_EQ(F_phys(2), Vec3::Zero());
+  EXPECT_EQ(F_phys(3), F_phys(0));
+}
+
 TEST(WorldPhysics, StacksOfEqualParamsShareOneModel) {
   auto hover = [](const std::string& name, const Vec3& p) {
     VehicleDef d;

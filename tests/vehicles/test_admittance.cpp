@@ -1,6 +1,7 @@
 // Admittance (paper §6.1, eq. 38-40) and its second-order low-pass (PAPER-NOTES §5).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 
 #include "vehicles/admittance.hpp"
@@ -97,6 +98,43 @@ TEST(Admittance, PositiveStiffnessReturnsToDesired) {
   for (int k = 1; k <= 20000; ++k) o = a.step(ap, hover_at(p_d), dt);  // 40 s released
   EXPECT_NEAR((o.p_a_W_m - p_d).norm(), 0.0, 1e-4);
   EXPECT_NEAR(o.v_a_W_mps.norm(), 0.0, 1e-4);
+}
+
+// Per-axis gains: each axis is its own 1-D system with its own transition, also where the
+// axes share one (equal μ, δ, σ): every axis of an anisotropic admittance is, bit for bit,
+// that axis of an isotropic one with its gains (the limits kept out of the way).
+TEST(Admittance, EachAxisIntegratesWithItsOwnGains) {
+  AdmittanceParams ap;
+  ap.mu_kg = Vec3(2.0, 1.0, 2.0);        // x and z equal: they share a transition
+  ap.delta_Nspm = Vec3(1.0, 3.0, 1.0);
+  ap.sigma_Npm = Vec3(0.5, 0.0, 0.5);
+  ap.max_speed_mps = ap.max_accel_mps2 = ap.max_offset_m = 1e6;
+  ap.geofence.min_W_m = Vec3::Constant(-1e6);
+  ap.geofence.max_W_m = Vec3::Constant(1e6);
+  const double dt = 0.002;
+  const Vec3 p_d(0, 0, 1);
+  const Vec3 F(0.4, -0.3, 0.2);
+  Admittance a;
+  a.reset(p_d, Vec3::Zero(), hover_at(p_d));
+  std::array<Admittance, 3> iso;
+  std::array<AdmittanceParams, 3> iso_p;
+  for (int k = 0; k < 3; ++k) {
+    iso_p[k] = ap;
+    iso_p[k].mu_kg = Vec3::Constant(ap.mu_kg[k]);
+    iso_p[k].delta_Nspm = Vec3::Constant(ap.delta_Nspm[k]);
+    iso_p[k].sigma_Npm = Vec3::Constant(ap.sigma_Npm[k]);
+    iso[k].reset(p_d, Vec3::Zero(), hover_at(p_d));
+  }
+  for (int n = 1; n <= 2000; ++n) {
+    const AdmittanceOutput o = a.step(ap, hover_at(p_d, F), dt);
+    for (int k = 0; k < 3; ++k) {
+      const AdmittanceOutput oi = iso[k].step(iso_p[k], hover_at(p_d, F), dt);
+      ASSERT_EQ(o.p_a_W_m[k], oi.p_a_W_m[k]) << "axis " << k << " step " << n;
+      ASSERT_EQ(o.v_a_W_mps[k], oi.v_a_W_mps[k]) << "axis " << k << " step " << n;
+    }
+  }
+  // and the gains matter: x (μ = 2, δ = 1, σ = 0.5) and y (μ = 1, δ = 3, σ = 0) part ways
+  EXPECT_GT(std::abs(a.output().p_a_W_m.x() / F.x() - a.output().p_a_W_m.y() / F.y()), 0.1);
 }
 
 // No force: the reference IS the desired trajectory, even one faster than max_speed
