@@ -59,7 +59,6 @@ class alignas(64) Imu {
   bool step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, const Mat3& R_WB,
             ImuSample& out);
 
-
   // The current true biases (ground truth, for scoring the estimator).
   const Vec3& gyro_bias_B_radps() const { return b_g_; }
   const Vec3& accel_bias_B_mps2() const { return b_a_; }
@@ -74,8 +73,8 @@ class alignas(64) Imu {
  private:
   // Layout: what step() reads and writes first, on three cache lines (the class is
   // 64-byte aligned; the three parameters it reads are copied out of params_), then
-  // params_, which only the constructor and params() read. Five lines per vehicle-step
-  // were two parameter lines and the state behind them.
+  // params_, which only the constructor and params() read (with the parameters first, a
+  // sample touched five lines).
   double start_time_s_ = 0.0;   // params_.start_time_s
   double gravity_mps2_ = 0.0;   // params_.gravity_mps2
   double period_s_ = 0.0;

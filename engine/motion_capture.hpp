@@ -80,6 +80,10 @@ class MotionCapture {
   // True if a capture at t_s would be dropped (scripted window or the current random
   // dropout). For random dropouts only meaningful for t_s up to the last step's time.
   bool in_dropout(double t_s) const;
+  // Whether a step() at t_s would deliver a sample captured before it (a cache hint's
+  // question: a sample captured and delivered by the same step, at zero latency, is not
+  // counted).
+  bool delivers_at(double t_s) const { return next_deliver_t_s_ <= t_s + 1e-9; }
 
   const MocapParams& params() const { return params_; }
   int64_t captured_count() const { return n_captured_; }    // samples taken and queued

@@ -311,6 +311,13 @@ struct alignas(64) World::VehicleSlot {
   std::array<double, kNumRotors> rotor_speed_after_radps{};  // motor speeds after the last step
   std::array<SensorReading, kMaxSensors> readings{};      // the ring's, overrides applied
   VehicleHealth health;                                   // every control tick counted
+  // IMU samples taken and not yet given to the estimator: it runs at the vehicle's control
+  // ticks, at pose deliveries and when these are full, on every sample in order (the same
+  // calls in the same order as one call per step, so the same estimate; its lines are
+  // then touched once per tick, not once per step)
+  static constexpr int kImuPending = 4;
+  int n_imu_pending = 0;
+  std::array<ImuSample, kImuPending> imu_pending;
 
   // pre-step state and the known (non-contact) forces of this step
   Vec3 p0 = Vec3::Zero(), v0 = Vec3::Zero(), w0_W = Vec3::Zero();
@@ -356,6 +363,16 @@ struct alignas(64) World::VehicleSlot {
   bool can_run_ahead() const { return !wind; }
   // the stack runs at the end of step `step` (ticks counted from first_step)
   bool control_tick_at(int64_t step) const { return (step - first_step) % steps_per_tick == 0; }
+  // the estimator takes its pending IMU samples at the end of step `step` (with `poses`:
+  // the mocap delivers then), or a sample of that step would not fit
+  bool estimator_due(int64_t step, bool poses) const {
+    return control_tick_at(step) || poses || n_imu_pending == kImuPending;
+  }
+  // (pending IMU samples) => given to the estimator, in order
+  void feed_pending_imu() {
+    for (int i = 0; i < n_imu_pending; ++i) estimator->on_imu(imu_pending[static_cast<size_t>(i)]);
+    n_imu_pending = 0;
+  }
 };
 
 struct World::AvatarSlot {
@@ -436,14 +453,15 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
   s.ring_sensor->prefetch_head();
   if (s.mocap) s.mocap->prefetch_state();
   if (s.imu) s.imu->prefetch_state();
-  if (s.estimator) s.estimator->prefetch_state();
+  // the estimator when it runs this step for certain (a pose delivery: see the deep hint)
+  if (s.estimator && (!s.mocap || s.estimator_due(step, false))) s.estimator->prefetch_state();
   if (s.control_tick_at(step)) {  // measurement and stack
     if (snapshot_shows_tick(s, step)) prefetch(&s.snap.measurement, sizeof(Measurement) + sizeof(StackTelemetry));
     if (s.stack) s.stack->prefetch();
   }
 }
 
-void World::prefetch_vehicle_deep(const VehicleSlot& s, double t_s) {
+void World::prefetch_vehicle_deep(const VehicleSlot& s, int64_t step, double t_s) {
   // (slot and its objects in cache, the step's time) => what those objects point to or
   // need this step: the mocap's capture or delivery state, the estimator's next IMU slot
   // (their indices and times are in the objects' heads) and the ring sensor's channels
@@ -452,7 +470,11 @@ void World::prefetch_vehicle_deep(const VehicleSlot& s, double t_s) {
   if (!s.alive) return;
   if (s.n_ring_F > 0 || s.ring_eager || !s.ring_sensor->idle()) s.ring_sensor->prefetch_channels();
   if (s.mocap) s.mocap->prefetch_step(t_s);
-  if (s.estimator) s.estimator->prefetch_buffer();
+  if (!s.estimator || !s.mocap) return;
+  const bool due = s.estimator_due(step, false);
+  if (!due && !s.mocap->delivers_at(t_s)) return;  // the sample waits in the slot
+  if (!due) s.estimator->prefetch_state();  // a pose delivery: not asked for by the parts' hint
+  s.estimator->prefetch_buffer();
 }
 
 World::World(const WorldDef& def) : def_(def) {
@@ -1609,7 +1631,7 @@ void World::post_update_vehicles(void* world, int begin, int end, int worker) {
   for (int vi = begin; vi < end; ++vi) {
     if (vi + 3 < n) w.prefetch_vehicle_slot(*w.vehicles_[static_cast<size_t>(vi + 3)], true);
     if (vi + 2 < n) w.prefetch_vehicle_parts(*w.vehicles_[static_cast<size_t>(vi + 2)], true, w.steps_, w.ahead_now_);
-    if (vi + 1 < n) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)], t);
+    if (vi + 1 < n) prefetch_vehicle_deep(*w.vehicles_[static_cast<size_t>(vi + 1)], w.steps_, t);
     VehicleSlot& s = *w.vehicles_[static_cast<size_t>(vi)];
     if (!s.alive) continue;
     w.post_update_vehicle(s, t, prof, scratch);
@@ -1686,12 +1708,16 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, W
 
   // sensors: (truth) => samples => state estimate (the mocap steps first, so that the
   // estimator's update memory is requested while the IMU sample is processed; the
-  // estimator sees the IMU sample before the poses, as always)
+  // estimator sees the IMU sample before the poses, as always). The estimator runs when
+  // it is due (VehicleSlot::estimator_due); until then the IMU samples wait in the slot.
+  bool poses = false;
   if (s.mocap) {
     s.mocap->step(t, p_W, R_WB);
-    if (!s.mocap->delivered().empty()) s.estimator->prefetch_update();
+    poses = !s.mocap->delivered().empty();
+    if (poses) s.estimator->prefetch_update();
     mark(WorldStage::Sensors);
   }
+  const bool estimator_due = s.estimator_due(steps_, poses);
   if (s.imu) {
     ImuSample imu;
     // the IMU model adds g_imu e3; give it a_W − g_W − g_imu e3 so that it measures the
@@ -1699,8 +1725,15 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, W
     const Vec3 a_for_imu = a_W - g_W - s.imu->gravity_mps2() * Vec3::UnitZ();
     const bool sampled = s.imu->step(t, omega_B, a_for_imu, R_WB, imu);
     mark(WorldStage::Sensors);
-    if (sampled) s.estimator->on_imu(imu);
+    if (estimator_due) {
+      s.feed_pending_imu();
+      if (sampled) s.estimator->on_imu(imu);
+    } else if (sampled) {
+      s.imu_pending[static_cast<size_t>(s.n_imu_pending++)] = imu;
+    }
     mark(WorldStage::Estimator);
+  } else if (estimator_due) {
+    s.feed_pending_imu();
   }
   if (s.mocap) {
     for (const PoseSample& ps : s.mocap->delivered()) s.estimator->on_pose(ps);

@@ -382,7 +382,7 @@ class World {
   // the snapshot will show the telemetry of a control tick at step count `step` (a
   // snapshot step comes before the vehicle's next tick)
   bool snapshot_shows_tick(const VehicleSlot& s, int64_t step) const;
-  static void prefetch_vehicle_deep(const VehicleSlot& s, double t_s);
+  static void prefetch_vehicle_deep(const VehicleSlot& s, int64_t step, double t_s);
 
   WorldDef def_;
   std::unique_ptr<Impl> impl_;  // Bullet objects
