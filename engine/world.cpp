@@ -317,7 +317,10 @@ struct alignas(64) World::VehicleSlot {
   // then touched once per tick, not once per step)
   static constexpr int kImuPending = 4;
   int n_imu_pending = 0;
-  std::array<ImuSample, kImuPending> imu_pending;
+  struct alignas(64) PendingImu {  // one line each: a step writes one
+    ImuSample sample;
+  };
+  std::array<PendingImu, kImuPending> imu_pending;
 
   // pre-step state and the known (non-contact) forces of this step
   Vec3 p0 = Vec3::Zero(), v0 = Vec3::Zero(), w0_W = Vec3::Zero();
@@ -370,7 +373,7 @@ struct alignas(64) World::VehicleSlot {
   }
   // (pending IMU samples) => given to the estimator, in order
   void feed_pending_imu() {
-    for (int i = 0; i < n_imu_pending; ++i) estimator->on_imu(imu_pending[static_cast<size_t>(i)]);
+    for (int i = 0; i < n_imu_pending; ++i) estimator->on_imu(imu_pending[static_cast<size_t>(i)].sample);
     n_imu_pending = 0;
   }
 };
@@ -1729,7 +1732,7 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, W
       s.feed_pending_imu();
       if (sampled) s.estimator->on_imu(imu);
     } else if (sampled) {
-      s.imu_pending[static_cast<size_t>(s.n_imu_pending++)] = imu;
+      s.imu_pending[static_cast<size_t>(s.n_imu_pending++)].sample = imu;
     }
     mark(WorldStage::Estimator);
   } else if (estimator_due) {
