@@ -104,6 +104,8 @@ bool MotionCapture::in_dropout(double t_s) const {
   return t_s >= drop_start_s_ && t_s < drop_end_s_;
 }
 
+bool MotionCapture::delivers_at(double t_s) const { return next_deliver_t_s_ <= t_s + kTimeEps_s; }  // as step()
+
 void MotionCapture::prefetch_state() const {
   // (this) => the lines every step reads requested (addresses only, no reads)
   prefetch_range(this, &params_);
@@ -115,7 +117,7 @@ void MotionCapture::prefetch_step(double t_s) const {
     prefetch_range(&params_, &queue_);
     prefetch_object(&queue_[static_cast<size_t>((queue_head_ + queue_size_) % kMocapQueueCapacity)]);
   }
-  if (next_deliver_t_s_ <= t_s + kTimeEps_s) {  // a delivery
+  if (delivers_at(t_s)) {
     prefetch_object(&queue_[static_cast<size_t>(queue_head_)]);
     prefetch_object(&delivered_[0]);
   }

@@ -83,7 +83,7 @@ class MotionCapture {
   // Whether a step() at t_s would deliver a sample captured before it (a cache hint's
   // question: a sample captured and delivered by the same step, at zero latency, is not
   // counted).
-  bool delivers_at(double t_s) const { return next_deliver_t_s_ <= t_s + 1e-9; }
+  bool delivers_at(double t_s) const;
 
   const MocapParams& params() const { return params_; }
   int64_t captured_count() const { return n_captured_; }    // samples taken and queued

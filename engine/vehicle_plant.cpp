@@ -52,12 +52,11 @@ VehiclePlant::VehiclePlant(std::shared_ptr<const VehicleModel> model, const Plan
   omega_hover_ = std::sqrt(params.mass_kg * gravity_mps2 / (kNumRotors * params.k_f_N_per_radps2));
   omega_.fill(def.start_rotors_at_hover ? omega_hover_ : 0.0);
   model_ptr_ = model_.get();
-  body_ptr_ = body_.get();
   rotor_drag_ = def_.rotor_drag;
   ground_effect_ = def_.ground_effect;
 }
 
-VehiclePlant::~VehiclePlant() = default;
+VehiclePlant::~VehiclePlant() { body_.reset(); }  // before shape_, which it points to
 
 void VehiclePlant::step_motors(const std::array<double, kNumRotors>& omega_cmd_radps, bool enabled) {
   // (ω_cmd, enabled) => ω_{k+1} = ω_c + (ω_k − ω_c) e^{−dt/τ}
@@ -124,15 +123,15 @@ void VehiclePlant::prefetch_plant() const {
 }
 
 void VehiclePlant::prefetch_body_state() const {
-  const btRigidBody* b = body_ptr_;
+  const btRigidBody* b = body_.get();
   prefetch(&b->getWorldTransform(), sizeof(btTransform));
   prefetch(&b->getLinearVelocity(), sizeof(btVector3));
   prefetch(&b->getAngularVelocity(), sizeof(btVector3));
 }
 
-Vec3 VehiclePlant::p_W_m() const { return to_eigen(body_ptr_->getWorldTransform().getOrigin()); }
-Mat3 VehiclePlant::R_WB() const { return to_eigen(body_ptr_->getWorldTransform().getBasis()); }
-Vec3 VehiclePlant::v_W_mps() const { return to_eigen(body_ptr_->getLinearVelocity()); }
-Vec3 VehiclePlant::omega_W_radps() const { return to_eigen(body_ptr_->getAngularVelocity()); }
+Vec3 VehiclePlant::p_W_m() const { return to_eigen(body_->getWorldTransform().getOrigin()); }
+Mat3 VehiclePlant::R_WB() const { return to_eigen(body_->getWorldTransform().getBasis()); }
+Vec3 VehiclePlant::v_W_mps() const { return to_eigen(body_->getLinearVelocity()); }
+Vec3 VehiclePlant::omega_W_radps() const { return to_eigen(body_->getAngularVelocity()); }
 
 }  // namespace phui

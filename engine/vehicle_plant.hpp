@@ -58,8 +58,8 @@ class alignas(64) VehiclePlant {
   VehiclePlant(const VehiclePlant&) = delete;
   VehiclePlant& operator=(const VehiclePlant&) = delete;
 
-  btRigidBody* body() { return body_ptr_; }
-  const btRigidBody* body() const { return body_ptr_; }
+  btRigidBody* body() { return body_.get(); }
+  const btRigidBody* body() const { return body_.get(); }
   const VehicleParams& params() const { return model_ptr_->params; }
   const PlantDef& def() const { return def_; }
 
@@ -100,9 +100,10 @@ class alignas(64) VehiclePlant {
   // Layout: the first cache line (the class is 64-byte aligned) holds everything a physics
   // step reads here (the motors and the rotor wrench): the model and body pointers, the
   // motor lag and speeds, the two aerodynamic switches (copies of def_'s). One line per
-  // vehicle-step instead of the three that the declaration order of the parts gave.
-  const VehicleModel* model_ptr_ = nullptr;  // model_.get()
-  btRigidBody* body_ptr_ = nullptr;          // body_.get()
+  // vehicle-step instead of the three that the declaration order of the parts gave. The
+  // body is destroyed first (~VehiclePlant), before the shape it points to.
+  const VehicleModel* model_ptr_ = nullptr;  // model_.get() (model_ is 16 bytes)
+  std::unique_ptr<btRigidBody> body_;
   double motor_alpha_ = 0.0;                 // exp(−dt/τ_m)
   std::array<double, kNumRotors> omega_{};
   bool rotor_drag_ = false;     // def_.rotor_drag
@@ -110,8 +111,7 @@ class alignas(64) VehiclePlant {
 
   std::shared_ptr<const VehicleModel> model_;  // params (shared by plants with equal ones)
   PlantDef def_;
-  std::shared_ptr<VehicleShape> shape_;  // before body_: outlives it
-  std::unique_ptr<btRigidBody> body_;
+  std::shared_ptr<VehicleShape> shape_;
   int ring_first_ = 0;
   int ring_count_ = 0;
   double omega_hover_ = 0.0;

@@ -57,6 +57,18 @@ TruthWrench make_truth(const Mat3& R_WH, const Vec3& F_W, const Vec3& tau_B) {
   return w;
 }
 
+// (pool of shared immutable copies, which one matches, how to make one) => the matching
+// copy, made and kept when there is none; copies that nobody but the pool holds any more
+// are dropped first (the vehicle models, the airframe drags)
+template <class T, class Matches, class Make>
+std::shared_ptr<const T> shared_copy(std::vector<std::shared_ptr<const T>>& pool, Matches matches, Make make) {
+  std::erase_if(pool, [](const std::shared_ptr<const T>& p) { return p.use_count() == 1; });
+  for (const auto& p : pool) {
+    if (matches(*p)) return p;
+  }
+  return pool.emplace_back(make());
+}
+
 using Clock = std::chrono::steady_clock;
 int64_t ns_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(b - a).count();
@@ -213,12 +225,9 @@ struct World::Impl {
   // for bit, so that a shared copy computes exactly what the vehicle's own would, −0 too)
   std::shared_ptr<const DragParams> drag_params_for(const DragParams& d) {
     static_assert(sizeof(DragParams) == 10 * sizeof(double), "DragParams: 4 doubles and 2 Vec3, no padding");
-    auto same = [&d](const DragParams& e) { return std::memcmp(&e, &d, sizeof(DragParams)) == 0; };
-    std::erase_if(drag_params, [](const std::shared_ptr<const DragParams>& p) { return p.use_count() == 1; });
-    for (const auto& p : drag_params) {
-      if (same(*p)) return p;
-    }
-    return drag_params.emplace_back(std::make_shared<const DragParams>(d));
+    return shared_copy(
+        drag_params, [&d](const DragParams& e) { return std::memcmp(&e, &d, sizeof(DragParams)) == 0; },
+        [&d] { return std::make_shared<const DragParams>(d); });
   }
 };
 
@@ -1138,11 +1147,9 @@ void World::step_for(double seconds) {
 }
 
 std::shared_ptr<const VehicleModel> World::vehicle_model_for(const VehicleParams& params) {
-  std::erase_if(vehicle_models_, [](const std::shared_ptr<const VehicleModel>& m) { return m.use_count() == 1; });
-  for (const auto& m : vehicle_models_) {
-    if (m->params == params) return m;
-  }
-  return vehicle_models_.emplace_back(std::make_shared<const VehicleModel>(params));
+  return shared_copy(
+      vehicle_models_, [&params](const VehicleModel& m) { return m.params == params; },
+      [&params] { return std::make_shared<const VehicleModel>(params); });
 }
 
 int World::vehicle_model_count() const {
@@ -1720,8 +1727,8 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, W
     if (poses) s.estimator->prefetch_update();
     mark(WorldStage::Sensors);
   }
-  const bool estimator_due = s.estimator_due(steps_, poses);
-  if (s.imu) {
+  if (s.imu) {  // (simulated sensors: an IMU with a mocap; without, nothing is pending)
+    const bool estimator_due = s.estimator_due(steps_, poses);
     ImuSample imu;
     // the IMU model adds g_imu e3; give it a_W − g_W − g_imu e3 so that it measures the
     // specific force R_WBᵀ (a_W − g_W) for any world gravity
@@ -1735,8 +1742,6 @@ void World::post_update_vehicle(VehicleSlot& s, double t, WorkerProfile* prof, W
       s.imu_pending[static_cast<size_t>(s.n_imu_pending++)].sample = imu;
     }
     mark(WorldStage::Estimator);
-  } else if (estimator_due) {
-    s.feed_pending_imu();
   }
   if (s.mocap) {
     for (const PoseSample& ps : s.mocap->delivered()) s.estimator->on_pose(ps);
