@@ -13,8 +13,9 @@ session 11 the by-object table (and why the lines, not the pages, are what costs
     tools/pages_per_step.py --by-object 8        # one run: lines and pages per object
 
 --by-object N runs N vehicles once and attributes each access to the vehicle object it
-falls in (`phui stress --memory-map`, i.e. World::vehicle_memory): per object, the lines
-and pages it contributes per vehicle-step and which of its lines a step touches.
+falls in (`phui stress --memory-map`, i.e. World::vehicle_memory): per object, the lines,
+distinct bytes and pages it contributes per vehicle-step and which of its lines a step
+touches (bytes well below 64 per line: data that packing would put on fewer lines).
 
 Slow (lackey is ~100x slower than native, and every access passes through this script):
 about a minute for 8 vehicles, a few for 24. Needs valgrind and nm (binutils).
