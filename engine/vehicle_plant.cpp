@@ -122,11 +122,10 @@ void VehiclePlant::prefetch_plant() const {
   prefetch(this);  // the first line: all a step reads here (the params are shared: in cache)
 }
 
-void VehiclePlant::prefetch_body_state() const {
-  const btRigidBody* b = body_.get();
-  prefetch(&b->getWorldTransform(), sizeof(btTransform));
-  prefetch(&b->getLinearVelocity(), sizeof(btVector3));
-  prefetch(&b->getAngularVelocity(), sizeof(btVector3));
+void VehiclePlant::prefetch_body_state(const btRigidBody& body) {
+  prefetch(&body.getWorldTransform(), sizeof(btTransform));
+  prefetch(&body.getLinearVelocity(), sizeof(btVector3));
+  prefetch(&body.getAngularVelocity(), sizeof(btVector3));
 }
 
 Vec3 VehiclePlant::p_W_m() const { return to_eigen(body_->getWorldTransform().getOrigin()); }

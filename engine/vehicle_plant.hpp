@@ -91,10 +91,12 @@ class alignas(64) VehiclePlant {
 
   // Cache hints (vehicles/prefetch.hpp; never change a result; addresses only):
   // prefetch_plant() this object's first line, what the motors and the rotor wrench read
-  // besides its (shared) params; prefetch_body_state()
-  // the body's pose and velocities (what the accessors above read).
+  // besides its (shared) params; prefetch_body_state(body())
+  // the body's pose and velocities (what the accessors above read). It takes the body, so
+  // that a caller holding its address asks for both lines at once (reading body_ here
+  // would wait for the plant's line just requested).
   void prefetch_plant() const;
-  void prefetch_body_state() const;
+  static void prefetch_body_state(const btRigidBody& body);
 
  private:
   // Layout: the first cache line (the class is 64-byte aligned) holds everything a physics

@@ -272,7 +272,7 @@ struct alignas(64) World::VehicleSlot {
   uint32_t generation = 0;
   std::unique_ptr<VehiclePlant> plant;  // its params() are the plant's (true) params
   btRigidBody* body = nullptr;          // plant->body() (read ahead without the plant)
-  std::unique_ptr<Stack> stack;
+  std::optional<Stack> stack;  // held here: its implementation's address is in this line
   std::unique_ptr<RingContactModel> ring_model;
   std::unique_ptr<RingSensor> ring_sensor;
   std::unique_ptr<MotionCapture> mocap;
@@ -454,7 +454,7 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
   if (post) {
     // the rest of the body is Bullet's, and not read again this step, but for the force
     // accumulators when the next step's pre-update runs ahead (it writes them)
-    s.plant->prefetch_body_state();
+    VehiclePlant::prefetch_body_state(*s.body);
     if (ahead && s.can_run_ahead()) prefetch(&s.body->getTotalForce(), 2 * sizeof(btVector3));
   } else {
     prefetch(s.body, sizeof(btRigidBody));  // the Bullet step that follows reads all of it
@@ -745,7 +745,7 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
   m.applied.torque_B_Nm = sn.torque_applied_B_Nm;
 
   if (def.control == VehicleControl::Stack) {
-    s.stack = std::make_unique<Stack>(vehicle_model_for(def.nominal));
+    s.stack.emplace(vehicle_model_for(def.nominal));
     s.stack->set_armed(def.armed);
     s.stack->reset(m);
     s.stack->set_trajectory(def.trajectory, t_now);
@@ -1932,7 +1932,7 @@ std::vector<MemoryRegion> World::vehicle_memory(VehicleId id) const {
   add("body", s->body, sizeof(btRigidBody));
   add("broadphase_proxy", s->body->getBroadphaseHandle(), sizeof(btDbvtProxy));
   if (s->stack) {
-    add("stack", s->stack.get(), sizeof(Stack));
+    // the Stack object itself is in the slot's header (its implementation's address)
     const std::span<const std::byte> st = s->stack->state_memory();
     add("stack.state", st.data(), st.size());
   }

@@ -11,14 +11,29 @@
 // A hint only: never changes a result, never faults (invalid addresses are ignored by
 // the hardware; callers still pass only valid ones).
 #include <cstddef>
+#include <cstdint>
 
 namespace phui {
 
 inline constexpr std::size_t kCacheLine = 64;
 
+// The 64-byte lines a block [p, p + bytes) touches: from the line that holds p to the one
+// that holds its last byte (a block that starts mid-line may straddle two lines even when
+// it is shorter than one); none for an empty block.
+struct LineSpan {
+  const char* first = nullptr;  // address of the first line
+  std::size_t count = 0;
+};
+inline LineSpan lines_of(const void* p, std::size_t bytes) {
+  if (bytes == 0) return {};
+  const std::uintptr_t a = reinterpret_cast<std::uintptr_t>(p);
+  const std::uintptr_t first = a - a % kCacheLine, last = (a + bytes - 1) - (a + bytes - 1) % kCacheLine;
+  return {static_cast<const char*>(p) - (a - first), (last - first) / kCacheLine + 1};
+}
+
 inline void prefetch(const void* p, std::size_t bytes = kCacheLine) {
-  const char* c = static_cast<const char*>(p);
-  for (std::size_t off = 0; off < bytes; off += kCacheLine) __builtin_prefetch(c + off, 0, 3);
+  const LineSpan span = lines_of(p, bytes);
+  for (std::size_t i = 0; i < span.count; ++i) __builtin_prefetch(span.first + i * kCacheLine, 0, 3);
 }
 
 template <class T>

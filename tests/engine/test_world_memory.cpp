@@ -37,7 +37,7 @@ TEST(WorldMemory, ListsEachObjectOfAVehicleOnceWithoutOverlap) {
   w.step_for(0.01);
 
   const std::set<std::string> common = {"slot.header", "snapshot", "definition", "plant", "body",
-                                        "broadphase_proxy", "stack", "stack.state", "ring_model",
+                                        "broadphase_proxy", "stack.state", "ring_model",
                                         "ring_sensor", "estimator", "wind"};
   std::set<std::string> with_sensors = common;
   with_sensors.insert({"mocap", "imu"});
