@@ -33,6 +33,15 @@ if(PHUI_BUILD_TESTS)
   phui_add_test_area(engine phui_engine phui_vehicles)
   phui_add_test_area(server phui_server phui_engine phui_vehicles)
   phui_add_test_area(cli phui_vehicles)
+  # the cache hints survive the optimiser (tests/vehicles/probe/prefetch_probe.cpp)
+  if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+    add_library(prefetch_probe OBJECT vehicles/probe/prefetch_probe.cpp)
+    phui_target_defaults(prefetch_probe)
+    add_test(NAME prefetch_hints_emitted
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vehicles/probe/check_prefetch_emitted.sh
+                     $<TARGET_OBJECTS:prefetch_probe>)
+    set_tests_properties(prefetch_hints_emitted PROPERTIES LABELS vehicles)
+  endif()
 endif()
 
 # libFuzzer targets (tests/fuzz/fuzz_*.cpp), with -DPHUI_FUZZ=ON (clang): see docs/ci.md
