@@ -475,8 +475,9 @@ void World::prefetch_vehicle_parts(const VehicleSlot& s, bool post, int64_t step
 
 void World::prefetch_vehicle_deep(const VehicleSlot& s, int64_t step, double t_s) {
   // (slot and its objects in cache, the step's time) => what those objects point to or
-  // need this step: the mocap's capture or delivery state, the estimator's next IMU slot
-  // (their indices and times are in the objects' heads) and the ring sensor's channels
+  // need this step: the mocap's capture or delivery state, the estimator's buffer slots and
+  // kept means for the samples it takes this step (their indices and times are in the
+  // objects' heads) and the ring sensor's channels
   // when it has something to read (ring contacts this step, or a reading or debounce in
   // progress)
   if (!s.alive) return;
@@ -486,7 +487,7 @@ void World::prefetch_vehicle_deep(const VehicleSlot& s, int64_t step, double t_s
   const bool due = s.estimator_due(step, false);
   if (!due && !s.mocap->delivers_at(t_s)) return;  // the sample waits in the slot
   if (!due) s.estimator->prefetch_state();  // a pose delivery: not asked for by the parts' hint
-  s.estimator->prefetch_buffer();
+  s.estimator->prefetch_buffer(s.n_imu_pending + 1);  // the pending samples and this step's
 }
 
 World::World(const WorldDef& def) : def_(def) {

@@ -32,26 +32,32 @@ import tempfile
 VALGRIND_PIE_BASE = 0x108000  # where valgrind (amd64) loads a position-independent executable
 
 
-def step_entry(binary):
-    """(phui binary) => the address of phui::World::step() as valgrind runs it."""
+def symbol_address(binary, name, kinds):
+    """(phui binary, demangled symbol name, nm symbol kinds such as "Tt") => its address as
+    valgrind runs the binary."""
     out = subprocess.run(["nm", "-C", binary], check=True, capture_output=True, text=True).stdout
     addr = None
     for line in out.splitlines():
         parts = line.split(" ", 2)
-        if len(parts) == 3 and parts[1] in "Tt" and parts[2] == "phui::World::step()":
+        if len(parts) == 3 and parts[1] in kinds and parts[2] == name:
             addr = int(parts[0], 16)
     if addr is None:
-        sys.exit(f"pages_per_step: {binary}: no symbol phui::World::step() (a stripped binary?)")
+        sys.exit(f"{os.path.basename(sys.argv[0])}: {binary}: no symbol {name} (a stripped binary?)")
     with open(binary, "rb") as f:
         header = f.read(18)
     e_type = struct.unpack_from("<H", header, 16)[0]
     return addr + (VALGRIND_PIE_BASE if e_type == 3 else 0)  # ET_DYN: PIE
 
 
+def step_entry(binary):
+    """(phui binary) => the address of phui::World::step() as valgrind runs it."""
+    return symbol_address(binary, "phui::World::step()", "Tt")
+
+
 def trace_steps(binary, entry, vehicles, duration, skip, extra_args=()):
     """(binary, World::step's address, vehicle count, seconds, steps to skip, more phui
-    stress arguments) => for each counted step, the data accesses it made (a list of
-    (address, bytes))."""
+    stress arguments) => for each counted step, the data accesses it made in order (a list
+    of (kind, address, bytes), kind one of lackey's L, S, M)."""
     marker = "I  %08x," % entry
     trace_r, trace_w = os.pipe()  # valgrind writes its log (the trace) here, not to stderr
     cmd = ["valgrind", "--tool=lackey", "--trace-mem=yes", f"--log-fd={trace_w}", binary, "stress", "-n",
@@ -75,7 +81,7 @@ def trace_steps(binary, entry, vehicles, duration, skip, extra_args=()):
         comma = line.find(",", 3)
         if comma < 0:
             continue
-        addresses.append((int(line[3:comma], 16), int(line[comma + 1:])))
+        addresses.append((line[1], int(line[3:comma], 16), int(line[comma + 1:])))
     trace.close()
     if proc.wait() != 0:
         sys.exit(f"pages_per_step: valgrind exited with {proc.returncode} for {vehicles} vehicles")
@@ -86,7 +92,7 @@ def measure(binary, entry, vehicles, duration, skip):
     (steps counted, mean pages per step, mean lines per step)."""
     counts = []
     for addresses in trace_steps(binary, entry, vehicles, duration, skip):
-        counts.append((len({a >> 12 for a, _ in addresses}), len({a >> 6 for a, _ in addresses})))
+        counts.append((len({a >> 12 for _, a, _ in addresses}), len({a >> 6 for _, a, _ in addresses})))
     if not counts:
         sys.exit(f"pages_per_step: no complete step after skipping {skip} ({vehicles} vehicles, {duration} s)")
     n = len(counts)
@@ -125,7 +131,7 @@ def by_object(binary, entry, vehicles, duration, skip):
             step_lines, step_pages = collections.defaultdict(set), collections.defaultdict(set)
             step_bytes = collections.defaultdict(set)
             in_vehicles, elsewhere = set(), set()
-            for a, size in addresses:
+            for _, a, size in addresses:
                 i = bisect.bisect_right(starts, a) - 1
                 if i >= 0 and a < regions[i][0] + regions[i][1]:
                     start, _, name, v = regions[i]

@@ -36,8 +36,20 @@ inline LineSpan lines_of(const void* p, std::size_t bytes) {
 // no memory, so a function that only prefetches is "const" to it, and a call to such a
 // function whose loop it can bound is deleted as doing nothing (seen with GCC 12 at -O3:
 // every hint of the World gone, and 1000 vehicles 20 % slower). The asm is opaque to that.
+//
+// Built with -DPHUI_PREFETCH_TRACE (for tools/hint_coverage.py), a hint is instead a store
+// to prefetch_trace_marker followed by a one-byte load of the line (its value stored to
+// prefetch_trace_sink, so that valgrind does not drop the load as unused): a memory trace
+// (valgrind's lackey) then shows which lines were asked for, and when.
+#if defined(PHUI_PREFETCH_TRACE)
+inline volatile unsigned prefetch_trace_marker = 0;
+inline volatile char prefetch_trace_sink = 0;
+#endif
 inline void prefetch_line(const char* line) {
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#if defined(PHUI_PREFETCH_TRACE)
+  prefetch_trace_marker = 1;
+  prefetch_trace_sink = *static_cast<const volatile char*>(line);
+#elif defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
   asm volatile("prefetcht0 %0" : : "m"(*line));
 #else
   __builtin_prefetch(line, 0, 3);

@@ -392,8 +392,12 @@ void StateEstimator::prefetch_state() const {
   if (hot_.mode == EstimatorMode::PassThrough) prefetch_object(&truth_);
 }
 
-void StateEstimator::prefetch_buffer() const {
-  prefetch_object(&buf_[(buf_head_ + buf_size_) % kEstimatorImuBuffer]);
+void StateEstimator::prefetch_buffer(int n_samples) const {
+  for (int k = 0; k < n_samples; ++k) {
+    const int slot = (buf_head_ + buf_size_ + k) % kEstimatorImuBuffer;  // where sample k goes
+    prefetch_object(&buf_[slot]);
+    if (reuse_output_means_) prefetch_object(&means_[slot % kEstimatorMeanCache]);  // keep_mean_after
+  }
 }
 
 void StateEstimator::prefetch_update() const {

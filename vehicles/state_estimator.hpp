@@ -167,12 +167,13 @@ class StateEstimator {
 
   // Cache hints (never change a result): prefetch_state() asks for what every IMU sample
   // touches (parameters, output, bookkeeping, the core's time and biases; the truth in
-  // PassThrough); prefetch_buffer(), once that is in cache, for the buffer slot the next
-  // IMU sample goes to; prefetch_update(), once that is in cache, for
+  // PassThrough); prefetch_buffer(n), once that is in cache, for the buffer slots and the
+  // kept output means that the next n IMU samples write; prefetch_update(), once that is
+  // in cache, for
   // what a pose arriving now touches besides: the core's mean and covariance, the
   // parameters and the buffered samples.
   void prefetch_state() const;
-  void prefetch_buffer() const;
+  void prefetch_buffer(int n_samples = 1) const;
   void prefetch_update() const;
 
  private:
