@@ -11,26 +11,10 @@
 // A hint only: never changes a result, never faults (invalid addresses are ignored by
 // the hardware; callers still pass only valid ones).
 #include <cstddef>
-#include <cstdint>
 
 namespace phui {
 
 inline constexpr std::size_t kCacheLine = 64;
-
-// The 64-byte lines a block [p, p + bytes) touches: from the line that holds p to the one
-// that holds its last byte (a block that starts mid-line may straddle two lines even when
-// it is shorter than one); none for an empty block.
-struct LineSpan {
-  const char* first = nullptr;  // address of the first line
-  std::size_t count = 0;
-};
-inline LineSpan lines_of(const void* p, std::size_t bytes) {
-  if (bytes == 0) return {};
-  const std::uintptr_t a = reinterpret_cast<std::uintptr_t>(p);
-  const std::uintptr_t first = a & ~std::uintptr_t{kCacheLine - 1};
-  const std::uintptr_t last = (a + (bytes - 1)) & ~std::uintptr_t{kCacheLine - 1};
-  return {reinterpret_cast<const char*>(first), (last - first) / kCacheLine + 1};
-}
 
 // One line requested. A volatile asm on x86-64: GCC treats __builtin_prefetch as touching
 // no memory, so a function that only prefetches is "const" to it, and a call to such a
@@ -56,9 +40,22 @@ inline void prefetch_line(const char* line) {
 #endif
 }
 
+// Calls hint(address) for each line prefetch(p, bytes) asks for: p + k·64 for every k·64 <
+// bytes, then p + bytes − 1. Together they are every line of [p, p + bytes): consecutive
+// ones are a line apart, and the last byte's line is the one more that a block starting
+// mid-line straddles into (when there is none, that line is asked for twice, which costs
+// one hint). No alignment arithmetic: for a constant size the loop unrolls to one hint per
+// line, which matters at ~30 hints per vehicle and step.
+template <class Hint>
+inline void for_each_hint(const void* p, std::size_t bytes, Hint&& hint) {
+  if (bytes == 0) return;
+  const char* c = static_cast<const char*>(p);
+  for (std::size_t off = 0; off < bytes; off += kCacheLine) hint(c + off);
+  hint(c + (bytes - 1));
+}
+
 inline void prefetch(const void* p, std::size_t bytes = kCacheLine) {
-  const LineSpan span = lines_of(p, bytes);
-  for (std::size_t i = 0; i < span.count; ++i) prefetch_line(span.first + i * kCacheLine);
+  for_each_hint(p, bytes, [](const char* address) { prefetch_line(address); });
 }
 
 template <class T>
