@@ -13,9 +13,10 @@ access in a step was not such a hint.
     cmake --build build-trace --target phui
     tools/hint_coverage.py --phui build-trace/phui 12
 
-The Bullet body's lines are also touched by Bullet's own passes (which hint nothing: their
-loops are short, and the core overlaps their misses itself), so the body is reported but
-is not the hints' business. Slow like tools/pages_per_step.py (a minute for 8 vehicles).
+Bullet's own passes hint nothing (their loops are short: the core overlaps their misses
+itself); the pre-update's hint for the whole body serves them. The broadphase proxies
+show up as unhinted: updateAabbs hints them with __builtin_prefetch directly, which the
+trace does not see. Slow like tools/pages_per_step.py (about a minute for 12 vehicles).
 """
 import argparse
 import bisect
@@ -30,10 +31,11 @@ from pages_per_step import compress, read_memory_map, step_entry, symbol_address
 
 def coverage(binary, vehicles, duration, skip, head, min_share):
     """(trace build of phui, vehicle count, seconds, steps to skip, vehicles at the head of
-    each sweep not counted) => prints, per object, lines touched per vehicle-step, how many
-    of those were hinted first, and the offsets of the lines left unhinted in at least a share min_share
-    of the vehicle-steps. The head's vehicles come up before any hint could ask for them
-    (hints are for vehicles 1–3 ahead), which at 1000 vehicles is noise, at 8 is not."""
+    each sweep not counted, share) => prints, per object, lines touched per vehicle-step,
+    how many of those no hint asked for first, and the offsets of the lines left unhinted
+    in at least that share of the vehicle-steps. The head's vehicles come up before any
+    hint could ask for them (hints are for vehicles 1–3 ahead): at 1000 vehicles noise,
+    at 12 not."""
     entry = step_entry(binary)
     marker = symbol_address(binary, "phui::prefetch_trace_marker", "BbudDV")
     with tempfile.TemporaryDirectory() as tmp:

@@ -22,7 +22,7 @@ std::set<std::size_t> hinted_lines(std::size_t offset, std::size_t bytes) {
   return lines;
 }
 
-TEST(Prefetch, HintsEveryLineFromTheFirstBytesToTheLastBytesAndNoOther) {
+TEST(Prefetch, HintsEveryLineOfTheBlockAndNoOther) {
   struct Case {
     std::size_t offset, bytes, first_line, last_line;
   } cases[] = {
