@@ -19,14 +19,14 @@ show up as unhinted: updateAabbs hints them with __builtin_prefetch directly, wh
 trace does not see. Slow like tools/pages_per_step.py (about a minute for 12 vehicles).
 """
 import argparse
-import bisect
 import collections
 import os
 import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pages_per_step import compress, read_memory_map, step_entry, symbol_address, trace_steps  # noqa: E402
+from pages_per_step import (compress, read_memory_map, region_of, step_entry, symbol_address,  # noqa: E402
+                            trace_steps)
 
 
 def coverage(binary, vehicles, duration, skip, head, min_share):
@@ -61,22 +61,16 @@ def coverage(binary, vehicles, duration, skip, head, min_share):
                     hinted.add(line)
                     continue
                 if line not in first_seen:
-                    first_seen[line] = line in hinted
-            for line, was_hinted in first_seen.items():
-                a = line << 6
-                i = bisect.bisect_right(starts, a) - 1
-                if i < 0 or a >= regions[i][0] + regions[i][1]:
-                    # a line that starts before its object (an unaligned object's first line)
-                    i = bisect.bisect_right(starts, a + 63) - 1
-                    if i < 0 or not a < regions[i][0] <= a + 63:
-                        continue
-                start, _, name, vehicle = regions[i]
-                if vehicle < head:
+                    first_seen[line] = (a, line in hinted)
+            for a, was_hinted in first_seen.values():  # a: the line's first access
+                region = region_of(regions, starts, a)
+                if not region or region[3] < head:
                     continue
+                start, _, name, _ = region
                 touched[name] += 1
                 if not was_hinted:
                     unhinted[name] += 1
-                    cold[name][(a - (start & ~63)) >> 6] += 1
+                    cold[name][(a - start) >> 6] += 1  # offsets as pages_per_step.py's
             steps += 1
     if not steps:
         sys.exit(f"hint_coverage: no complete step after skipping {skip} ({vehicles} vehicles, {duration} s)")

@@ -112,6 +112,13 @@ def read_memory_map(path):
     return regions
 
 
+def region_of(regions, starts, address):
+    """(regions from read_memory_map, their start addresses, an address) => the region
+    (address, bytes, object, vehicle) that holds it, or None."""
+    i = bisect.bisect_right(starts, address) - 1
+    return regions[i] if i >= 0 and address < regions[i][0] + regions[i][1] else None
+
+
 def by_object(binary, entry, vehicles, duration, skip):
     """(binary, World::step's address, vehicle count, seconds, steps to skip) => prints,
     per vehicle object, the lines and pages it adds per vehicle-step and its hot lines."""
@@ -132,9 +139,9 @@ def by_object(binary, entry, vehicles, duration, skip):
             step_bytes = collections.defaultdict(set)
             in_vehicles, elsewhere = set(), set()
             for _, a, size in addresses:
-                i = bisect.bisect_right(starts, a) - 1
-                if i >= 0 and a < regions[i][0] + regions[i][1]:
-                    start, _, name, v = regions[i]
+                region = region_of(regions, starts, a)
+                if region:
+                    start, _, name, v = region
                     step_lines[name].add((v, (a - start) >> 6))
                     step_pages[name].add((v, a >> 12))
                     step_bytes[name].update((v, a + k) for k in range(size))

@@ -393,10 +393,9 @@ void StateEstimator::prefetch_state() const {
 }
 
 void StateEstimator::prefetch_buffer(int n_samples) const {
-  for (int k = 0; k < n_samples; ++k) {
-    const int slot = (buf_head_ + buf_size_ + k) % kEstimatorImuBuffer;  // where sample k goes
-    prefetch_object(&buf_[slot]);
-    if (reuse_output_means_) prefetch_object(&means_[slot % kEstimatorMeanCache]);  // keep_mean_after
+  for (int i = buf_size_; i < buf_size_ + n_samples; ++i) {  // the positions the samples take
+    prefetch_object(&buf(i));
+    if (has_mean_after(i)) prefetch_object(&mean_after(i));  // what keep_mean_after(i) writes
   }
 }
 

@@ -173,7 +173,7 @@ class StateEstimator {
   // what a pose arriving now touches besides: the core's mean and covariance, the
   // parameters and the buffered samples.
   void prefetch_state() const;
-  void prefetch_buffer(int n_samples = 1) const;
+  void prefetch_buffer(int n_samples) const;
   void prefetch_update() const;
 
  private:
