@@ -40,14 +40,14 @@ double mass_for_force(double force_N, double gravity_mps2) { return force_N / gr
 
 std::string validate_disturbance(const Disturbance& d) {
   if (const auto* c = std::get_if<ConstantWrench>(&d)) {
-    if (!c->F_N.allFinite()) return "constant_wrench.F_N: must be finite";
-    if (!c->tau_B_Nm.allFinite()) return "constant_wrench.tau_B_Nm: must be finite";
+    if (!all_finite(c->F_N)) return "constant_wrench.F_N: must be finite";
+    if (!all_finite(c->tau_B_Nm)) return "constant_wrench.tau_B_Nm: must be finite";
     return check_interval("constant_wrench.start_s/end_s", c->start_s, c->end_s);
   }
   const auto& w = std::get<HangingWeight>(d);
   if (!std::isfinite(w.mass_kg) || w.mass_kg < 0.0) return "hanging_weight.mass_kg: must be >= 0" + got(w.mass_kg);
-  if (!w.attachment_B_m.allFinite()) return "hanging_weight.attachment_B_m: must be finite";
-  if (!w.pull_direction_W.allFinite() || std::abs(w.pull_direction_W.norm() - 1.0) > 1e-6) {
+  if (!all_finite(w.attachment_B_m)) return "hanging_weight.attachment_B_m: must be finite";
+  if (!all_finite(w.pull_direction_W) || std::abs(w.pull_direction_W.norm() - 1.0) > 1e-6) {
     return "hanging_weight.pull_direction_W: must be a unit vector (norm " +
            std::to_string(w.pull_direction_W.norm()) + ")";
   }

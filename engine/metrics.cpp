@@ -48,10 +48,10 @@ Vec3 F_dis_H_of(const VehicleSnapshot& s) { return R_WH_of(s.measurement.R_WB).t
 
 bool stack_outputs_finite(const VehicleSnapshot& s) {
   const StackTelemetry& t = s.telemetry;
-  bool ok = t.residual.allFinite() && t.split.F_int_H.allFinite() && t.split.F_dis_B.allFinite() &&
-            t.split.tau_dis_B.allFinite() && t.F_a_W.allFinite() && t.p_a_W.allFinite() && t.v_a_W.allFinite() &&
-            t.a_a_W.allFinite() && t.f_d_W.allFinite() && t.torque_cmd_B_Nm.allFinite() &&
-            std::isfinite(t.thrust_cmd_N) && s.p_W_m.allFinite() && s.v_W_mps.allFinite();
+  bool ok = all_finite(t.residual) && all_finite(t.split.F_int_H) && all_finite(t.split.F_dis_B) &&
+            all_finite(t.split.tau_dis_B) && all_finite(t.F_a_W) && all_finite(t.p_a_W) && all_finite(t.v_a_W) &&
+            all_finite(t.a_a_W) && all_finite(t.f_d_W) && all_finite(t.torque_cmd_B_Nm) &&
+            std::isfinite(t.thrust_cmd_N) && all_finite(s.p_W_m) && all_finite(s.v_W_mps);
   for (double w : s.command.rotor_speed_radps) ok = ok && std::isfinite(w);
   return ok;
 }

@@ -42,7 +42,7 @@ RingContactModel::RingContactModel(const RingParams& ring) {
 
 void RingContactModel::add_contact(const Vec3& F_B_N, RingLoad& load) const {
   // (F_B) => f_i += bracketing-pair solution of Σ f_i N_i = F_inplane
-  if (!F_B_N.allFinite()) return;
+  if (!all_finite(F_B_N)) return;
   const Vec3 F(F_B_N.x(), F_B_N.y(), 0.0);
   load.to_mounts_B_N.z() += F_B_N.z();
   const double Fn = F.norm();

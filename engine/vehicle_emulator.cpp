@@ -113,7 +113,7 @@ Vec3 VehicleEmulator::specific_force_B_mps2() const {
 // ---- inputs --------------------------------------------------------------------------
 
 void VehicleEmulator::on_attitude_setpoint(const Mat3& R_WB_sp, double thrust_norm) {
-  if (!R_WB_sp.allFinite() || !std::isfinite(thrust_norm)) return;  // a bad setpoint is no setpoint
+  if (!all_finite(R_WB_sp) || !std::isfinite(thrust_norm)) return;  // a bad setpoint is no setpoint
   R_sp_ = R_WB_sp;
   thrust_sp_ = std::clamp(thrust_norm, 0.0, 1.0);
   direct_ = false;

@@ -40,7 +40,7 @@ double f_fn(double x) {
 }  // namespace
 
 std::string validate_wind_params(const WindParams& p) {
-  if (!p.mean_W_mps.allFinite()) return "wind.mean_W_mps: must be finite";
+  if (!all_finite(p.mean_W_mps)) return "wind.mean_W_mps: must be finite";
   if (!std::isfinite(p.wind_speed_at_6m_mps) || p.wind_speed_at_6m_mps < 0.0) {
     return "wind.wind_speed_at_6m_mps: must be >= 0" + got(p.wind_speed_at_6m_mps);
   }
@@ -61,7 +61,7 @@ std::string validate_wind_params(const WindParams& p) {
     const std::string where = "wind.gusts[" + std::to_string(i) + "]";
     if (!std::isfinite(g.start_s)) return where + ".start_s: must be finite";
     if (!std::isfinite(g.duration_s) || g.duration_s <= 0.0) return where + ".duration_s: must be > 0" + got(g.duration_s);
-    if (!g.amplitude_W_mps.allFinite()) return where + ".amplitude_W_mps: must be finite";
+    if (!all_finite(g.amplitude_W_mps)) return where + ".amplitude_W_mps: must be finite";
   }
   return "";
 }
@@ -195,8 +195,8 @@ std::string validate_drag_params(const DragParams& p) {
   for (const auto& c : checks) {
     if (!std::isfinite(c.value) || c.value < 0.0) return std::string(c.name) + ": must be >= 0" + got(c.value);
   }
-  if (!p.center_of_pressure_B_m.allFinite()) return "drag.center_of_pressure_B_m: must be finite";
-  if (!p.rotational_damping_Nms.allFinite() || p.rotational_damping_Nms.minCoeff() < 0.0) {
+  if (!all_finite(p.center_of_pressure_B_m)) return "drag.center_of_pressure_B_m: must be finite";
+  if (!all_finite(p.rotational_damping_Nms) || p.rotational_damping_Nms.minCoeff() < 0.0) {
     return "drag.rotational_damping_Nms: must be finite and >= 0";
   }
   return "";
@@ -212,7 +212,7 @@ DragWrench aerodynamic_drag(const DragParams& p, const Vec3& v_wind_W_mps, const
   const Vec3 F_B = 0.5 * p.air_density_kgpm3 * v_rel_W.norm() * CdA.cwiseProduct(v_rel_B);
   d.F_W_N = R_WB * F_B;
   d.tau_B_Nm = p.center_of_pressure_B_m.cross(F_B) - p.rotational_damping_Nms.cwiseProduct(omega_B_radps);
-  if (!d.F_W_N.allFinite() || !d.tau_B_Nm.allFinite()) d = DragWrench{};  // never NaN out
+  if (!all_finite(d.F_W_N) || !all_finite(d.tau_B_Nm)) d = DragWrench{};  // never NaN out
   return d;
 }
 

@@ -46,7 +46,7 @@ std::string num(double x) {
   return buf;
 }
 
-bool finite_vec(const Vec3& v) { return v.allFinite(); }
+bool finite_vec(const Vec3& v) { return all_finite(v); }
 
 // (R_WH = R_WH_of(R_WB), F_W, τ_B) => the wrench with F_H = R_z(ψ)ᵀ F_W
 TruthWrench make_truth(const Mat3& R_WH, const Vec3& F_W, const Vec3& tau_B) {
@@ -1850,8 +1850,8 @@ void World::count_tick(VehicleHealth& h, double t, uint32_t flags, const Vec3& p
                        const Mat3& R_WB, double thrust_cmd_N, const Vec6& residual) {
   // (a control tick's flags, the true state, commanded thrust and residual) => the
   // vehicle's health
-  const bool non_finite = !p_W.allFinite() || !v_W.allFinite() || !R_WB.allFinite() ||
-                          !std::isfinite(thrust_cmd_N) || !residual.allFinite();
+  const bool non_finite = !all_finite(p_W) || !all_finite(v_W) || !all_finite(R_WB) ||
+                          !std::isfinite(thrust_cmd_N) || !all_finite(residual);
   const bool failure = non_finite || (flags & (kFlagBadMeasurement | kFlagSplitFallback | kFlagMixerSaturated)) != 0;
   ++h.control_ticks;
   if (failure && !h.failed()) h.first_failure_t_s = t;

@@ -25,7 +25,7 @@ Mat3 expm3(Mat3 M) {
 }
 
 bool finite_desired(const AdmittanceInput& in) {
-  return in.p_d_W_m.allFinite() && in.v_d_W_mps.allFinite() && in.a_d_W_mps2.allFinite();
+  return all_finite(in.p_d_W_m) && all_finite(in.v_d_W_mps) && all_finite(in.a_d_W_mps2);
 }
 
 }  // namespace
@@ -33,19 +33,19 @@ bool finite_desired(const AdmittanceInput& in) {
 void Admittance::reset(const Vec3& p_a_W_m, const Vec3& v_a_W_mps, const AdmittanceInput& desired) {
   filter_.reset(Vec3::Zero());
   out_ = AdmittanceOutput{};
-  out_.p_a_W_m = p_a_W_m.allFinite() ? p_a_W_m : desired.p_d_W_m;
-  out_.v_a_W_mps = v_a_W_mps.allFinite() ? v_a_W_mps : Vec3::Zero();
+  out_.p_a_W_m = all_finite(p_a_W_m) ? p_a_W_m : desired.p_d_W_m;
+  out_.v_a_W_mps = all_finite(v_a_W_mps) ? v_a_W_mps : Vec3::Zero();
   e_W_m_ = out_.p_a_W_m - desired.p_d_W_m;
   de_W_mps_ = out_.v_a_W_mps - desired.v_d_W_mps;
   out_.a_a_W_mps2 = desired.a_d_W_mps2;
-  if (!e_W_m_.allFinite() || !de_W_mps_.allFinite()) {
+  if (!all_finite(e_W_m_) || !all_finite(de_W_mps_)) {
     e_W_m_.setZero();
     de_W_mps_.setZero();
   }
 }
 
 const AdmittanceOutput& Admittance::follow(const Vec3& p_W_m, const AdmittanceInput& desired) {
-  if (!p_W_m.allFinite() || !finite_desired(desired)) return hold(desired);
+  if (!all_finite(p_W_m) || !finite_desired(desired)) return hold(desired);
   filter_.reset(Vec3::Zero());
   out_ = AdmittanceOutput{};
   out_.p_a_W_m = p_W_m;
@@ -87,7 +87,7 @@ const AdmittanceOutput& Admittance::step(const AdmittanceParams& params, const A
 
   // 1. input sanitation
   Vec3 F_W = in.F_int_W_N;
-  if (!F_W.allFinite()) {
+  if (!all_finite(F_W)) {
     F_W.setZero();
     o.bad_input = true;
     o.limited = true;

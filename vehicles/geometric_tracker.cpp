@@ -9,7 +9,7 @@ namespace {
 
 constexpr double kMaxOmegaDesired_radps = 10.0;  // clamp of the raw finite difference
 
-Vec3 finite_or_zero(const Vec3& v) { return v.allFinite() ? v : Vec3::Zero(); }
+Vec3 finite_or_zero(const Vec3& v) { return all_finite(v) ? v : Vec3::Zero(); }
 
 // clamp each component to ±limit; true if any was clamped
 bool clamp_components(Vec3& v, double limit) {
@@ -105,7 +105,7 @@ TrackerOutput GeometricTracker::step(const VehicleParams& p, const TrackerInput&
     Vec3 w = Vec3::Zero();
     if (have_R_d_prev_) {
       w = so3_log(R_d_prev_.transpose() * R_d) / dt_s;
-      if (!w.allFinite()) w.setZero();
+      if (!all_finite(w)) w.setZero();
       if (w.norm() > kMaxOmegaDesired_radps) w *= kMaxOmegaDesired_radps / w.norm();
     }
     if (dt_s != beta_dt_) {

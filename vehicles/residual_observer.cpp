@@ -7,8 +7,8 @@ namespace phui {
 namespace {
 
 bool finite_input(const ObserverInput& in) {
-  return in.v_W_mps.allFinite() && in.R_WB.allFinite() && in.omega_B_radps.allFinite() &&
-         std::isfinite(in.thrust_N) && in.torque_B_Nm.allFinite();
+  return all_finite(in.v_W_mps) && all_finite(in.R_WB) && all_finite(in.omega_B_radps) &&
+         std::isfinite(in.thrust_N) && all_finite(in.torque_B_Nm);
 }
 
 }  // namespace

@@ -194,7 +194,7 @@ bool active_set(const CompactProblem& c, const Vec6& r, double w, std::array<dou
     }
     if (!M.factor()) return false;
     y = M.solve(r_free);
-    if (!y.allFinite()) return false;
+    if (!all_finite(y)) return false;
     for (int j = 0; j < n; ++j) {
       if (state[j] == Bound::Free) x_hat[j] = w * G.col(j).dot(y);
     }

@@ -47,12 +47,12 @@ namespace phui {
 namespace {
 
 bool measurement_ok(const Measurement& m) {
-  if (!std::isfinite(m.t_s) || !m.R_WB.allFinite() || !m.omega_B_radps.allFinite()) return false;
-  if (m.pose_valid && (!m.p_W_m.allFinite() || !m.v_W_mps.allFinite())) return false;
+  if (!std::isfinite(m.t_s) || !all_finite(m.R_WB) || !all_finite(m.omega_B_radps)) return false;
+  if (m.pose_valid && (!all_finite(m.p_W_m) || !all_finite(m.v_W_mps))) return false;
   if (orthonormality_error(m.R_WB) > 1e-3) return false;
   if (m.R_WB.determinant() < 0.5) return false;
   if (m.n_sensors < 0 || m.n_sensors > kMaxSensors) return false;
-  if (m.applied.valid && (!std::isfinite(m.applied.thrust_N) || !m.applied.torque_B_Nm.allFinite()))
+  if (m.applied.valid && (!std::isfinite(m.applied.thrust_N) || !all_finite(m.applied.torque_B_Nm)))
     return false;
   return true;
 }

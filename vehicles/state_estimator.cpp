@@ -50,7 +50,7 @@ Mat3 orthonormalized(const Mat3& R) { return Eigen::Quaterniond(R).normalized().
 
 template <class Derived>
 bool plausible(const Eigen::MatrixBase<Derived>& m) {
-  return m.allFinite() && m.cwiseAbs().maxCoeff() <= kMaxAbsInput;
+  return all_finite(m) && m.cwiseAbs().maxCoeff() <= kMaxAbsInput;
 }
 
 // symmetric part, to keep rounding from breaking P = Pᵀ over long runs (in place, one

@@ -40,7 +40,7 @@ double wrap_pi(double a) {
   return a - kPi;
 }
 
-bool finite3(const Vec3& v) { return v.allFinite(); }
+bool finite3(const Vec3& v) { return all_finite(v); }
 
 std::string fmt(double x) {
   std::ostringstream os;
@@ -98,7 +98,7 @@ void TrajectoryGenerator::reset(const Vec3& p_W_m, double yaw_rad) {
   segments_.clear();
   has_circle_ = false;
   ends_done_ = true;
-  hold_p_W_m_ = p_W_m.allFinite() ? p_W_m : Vec3::Zero();
+  hold_p_W_m_ = all_finite(p_W_m) ? p_W_m : Vec3::Zero();
   t_start_ = 0.0;
   yaw_ = Yaw{};
   yaw_hold_ = std::isfinite(yaw_rad) ? yaw_rad : 0.0;
@@ -155,9 +155,9 @@ std::string TrajectoryGenerator::set_from(const TrajectorySpec& spec, double t_n
   if (std::string err = validate_trajectory_spec(spec); !err.empty()) return err;
   if (!std::isfinite(t_now_s)) return "t_now_s must be finite";
   DesiredState start = start_in;
-  if (!start.p_W_m.allFinite()) return "start position must be finite";
-  if (!start.v_W_mps.allFinite()) start.v_W_mps.setZero();
-  if (!start.a_W_mps2.allFinite()) start.a_W_mps2.setZero();
+  if (!all_finite(start.p_W_m)) return "start position must be finite";
+  if (!all_finite(start.v_W_mps)) start.v_W_mps.setZero();
+  if (!all_finite(start.a_W_mps2)) start.a_W_mps2.setZero();
   if (!std::isfinite(start.yaw_rad)) start.yaw_rad = 0.0;
   if (!std::isfinite(start.yaw_rate_radps)) start.yaw_rate_radps = 0.0;
 

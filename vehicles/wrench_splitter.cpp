@@ -25,7 +25,7 @@ SplitResult all_disturbance(const SplitInput& in, const SplitterParams& params, 
                             bool checked = false) {
   SplitResult res;
   res.status = status;
-  if (checked || in.r.allFinite()) {
+  if (checked || all_finite(in.r)) {
     res.tau_dis_B = in.r.tail<3>();
     if (checked || is_rotation(in.R_HB)) res.F_dis_B = in.R_HB.transpose() * in.r.head<3>();
   }
@@ -38,7 +38,7 @@ SplitResult all_disturbance(const SplitInput& in, const SplitterParams& params, 
 // (ring, params, input) => the checks that do not look at the active sensors: Ok,
 // NoneActive (nothing pressed) or Degenerate with the reason
 SplitCheck check_split_input(const RingParams& ring, const SplitterParams& params, const SplitInput& in) {
-  if (!in.r.allFinite()) return {SplitStatus::Degenerate, "residual r is not finite"};
+  if (!all_finite(in.r)) return {SplitStatus::Degenerate, "residual r is not finite"};
   // written negated so that a NaN limit also counts as exceeded
   if (!(in.r.cwiseAbs().maxCoeff() <= params.max_abs_residual)) {
     return {SplitStatus::Degenerate, "residual r exceeds max_abs_residual"};
@@ -77,7 +77,7 @@ SplitCheck build_split_problem(const RingParams& ring, const SplitterParams& par
     if (!std::isfinite(norm) || std::abs(norm - 1.0) > kUnitNormalTolerance) {
       return {SplitStatus::Degenerate, "sensor normal is not a finite unit vector"};
     }
-    if (!s.position_B_m.allFinite()) return {SplitStatus::Degenerate, "sensor position is not finite"};
+    if (!all_finite(s.position_B_m)) return {SplitStatus::Degenerate, "sensor position is not finite"};
     const Vec3 N = s.normal_B / norm;
     const Vec3& p = s.position_B_m;
     problem.N_B[i] = N;
@@ -171,10 +171,10 @@ SplitResult split_wrench(const RingParams& ring, const SplitterParams& params, c
   res.objective = params.w * (res.F_dis_B.squaredNorm() + res.tau_dis_B.squaredNorm()) + interaction_sq;
 
   // defensive: a result must never carry NaN
-  bool finite = res.F_dis_B.allFinite() && res.tau_dis_B.allFinite() && res.F_int_H.allFinite() &&
-                res.tau_int_B.allFinite() && std::isfinite(res.objective);
+  bool finite = all_finite(res.F_dis_B) && all_finite(res.tau_dis_B) && all_finite(res.F_int_H) &&
+                all_finite(res.tau_int_B) && std::isfinite(res.objective);
   for (int i = 0; i < res.n_active; ++i) {
-    finite = finite && res.F_int_B[i].allFinite() && std::isfinite(res.tau_int_z_B[i]);
+    finite = finite && all_finite(res.F_int_B[i]) && std::isfinite(res.tau_int_z_B[i]);
   }
   if (!finite) return all_disturbance(in, params, SplitStatus::SolverFailure);
   return res;
