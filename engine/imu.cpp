@@ -74,7 +74,11 @@ bool Imu::step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, cons
   last_t_s_ = t_s;
   const double t_slot = start_time_s_ + static_cast<double>(next_slot_) * period_s_;
   if (t_s + kTimeEps_s < t_slot) return false;
-  next_slot_ = static_cast<int64_t>(std::floor((t_s + kTimeEps_s - start_time_s_) / period_s_)) + 1;
+  // the slot after t: ⌊(t + ε − start) / period⌋ + 1, where the quotient is ≥ 0 (t + ε ≥ t_slot
+  // ≥ start), so truncation is the floor, without a call of libm's floor per sample (the
+  // x86-64 baseline has no rounding instruction)
+  const double slots = (t_s + kTimeEps_s - start_time_s_) / period_s_;
+  next_slot_ = (slots >= 0.0 ? static_cast<int64_t>(slots) : static_cast<int64_t>(std::floor(slots))) + 1;
 
   // truth: body rates and specific force f_B = R_WBᵀ (a_W + g e3)
   ImuSample s;

@@ -136,6 +136,14 @@ class Rng {
     static constexpr double kV = 4.92867323399e-3;     // area of every layer
     double x[257];
     double f[257];
+    // what the common case reads of layer i, on one 16-byte pair: its width scaled by
+    // 2⁻⁵³ (exact: a power of two), so that (u >> 11)·width_53 is the same double as
+    // (u >> 11)·2⁻⁵³·x[i], and the next layer's width
+    struct Core {
+      double width_53;
+      double next_width;
+    };
+    Core core[256];
     Ziggurat() {
       auto fx = [](double v) { return std::exp(-0.5 * v * v); };
       x[0] = kV / fx(kR);
@@ -143,6 +151,7 @@ class Rng {
       for (int i = 2; i < 256; ++i) x[i] = std::sqrt(-2.0 * std::log(kV / x[i - 1] + fx(x[i - 1])));
       x[256] = 0.0;
       for (int i = 0; i < 257; ++i) f[i] = fx(x[i]);
+      for (int i = 0; i < 256; ++i) core[i] = Core{x[i] * 0x1.0p-53, x[i + 1]};
     }
   };
   static const Ziggurat& ziggurat() {
@@ -167,8 +176,9 @@ class Rng {
   // true when x lies inside the layer's core (98.8 % of the draws)
   bool in_core(uint64_t u, double& x, int& i) const {
     i = static_cast<int>(u & 0xFF);
-    x = static_cast<double>(u >> 11) * 0x1.0p-53 * zig_->x[i];
-    return x < zig_->x[i + 1];
+    const Ziggurat::Core& layer = zig_->core[i];
+    x = static_cast<double>(u >> 11) * layer.width_53;
+    return x < layer.next_width;
   }
 
   // x ≥ 0 with the sign of bit 8 of the draw u: −x when set

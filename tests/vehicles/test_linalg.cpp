@@ -48,6 +48,40 @@ TEST(Linalg, HorizontalFrameOfANonFiniteAttitudeIsNonFinite) {
   EXPECT_FALSE(R_WH_of(R).allFinite());
 }
 
+TEST(Linalg, AllFiniteIsFalseExactlyWhenAnEntryIsInfiniteOrNaN) {
+  // the same answer as Eigen's allFinite() for every entry of a 3×3, a 3-vector and a
+  // 6-vector set to each non-finite value, and for extreme finite values (the largest
+  // double, whose products with 0 must not overflow; the smallest subnormal; −0)
+  const double kBad[] = {std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
+                         std::numeric_limits<double>::quiet_NaN(), -std::numeric_limits<double>::quiet_NaN()};
+  const double kGood[] = {0.0, -0.0, 1.0, -std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
+                          std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::lowest()};
+  auto check = [&](auto m) {
+    for (const double g : kGood) {
+      m.setConstant(g);
+      EXPECT_TRUE(all_finite(m)) << g;
+      for (int i = 0; i < m.size(); ++i) {
+        for (const double b : kBad) {
+          auto bad = m;
+          bad(i) = b;
+          EXPECT_FALSE(all_finite(bad)) << "entry " << i << " = " << b << " among " << g;
+          EXPECT_EQ(all_finite(bad), bad.allFinite());
+        }
+      }
+    }
+    // non-finite in every entry at once, and +inf beside −inf (whose sum alone would be NaN)
+    m.setConstant(std::numeric_limits<double>::infinity());
+    EXPECT_FALSE(all_finite(m));
+    m.setConstant(1.0);
+    m(0) = std::numeric_limits<double>::infinity();
+    m(m.size() - 1) = -std::numeric_limits<double>::infinity();
+    EXPECT_FALSE(all_finite(m));
+  };
+  check(Mat3());
+  check(Vec3());
+  check(Vec6());
+}
+
 TEST(Linalg, IsRotationAcceptsRotationsWithinTheToleranceOnly) {
   EXPECT_TRUE(is_rotation(Mat3::Identity()));
   EXPECT_TRUE(is_rotation(R_from_rpy(0.3, -1.2, 2.9)));
