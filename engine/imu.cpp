@@ -42,6 +42,9 @@ std::string validate_imu_params(const ImuParams& p) {
   for (const auto& s : sigmas) {
     if (!finite_nonnegative(s.value)) return std::string(s.name) + ": must be >= 0" + got(s.value);
   }
+  if (p.bias_update_every_samples < 1) {
+    return "imu.bias_update_every_samples: must be >= 1 (got " + std::to_string(p.bias_update_every_samples) + ")";
+  }
   return "";
 }
 
@@ -53,11 +56,15 @@ Imu::Imu(const ImuParams& params, uint64_t seed) : rng_(seed), params_(params) {
   gravity_mps2_ = params_.gravity_mps2;
   noise_enabled_ = params_.noise_enabled;
   period_s_ = 1.0 / params_.rate_Hz;
-  // continuous densities → per-sample σ (white: σ/√Δt; random walk: σ·√Δt)
+  bias_every_ = params_.bias_update_every_samples;
+  samples_to_bias_step_ = bias_every_;
+  // continuous densities → discrete σ (white, per sample: σ/√Δt; random walk, per update
+  // every K samples: σ·√(KΔt))
+  const double bias_period_s = static_cast<double>(bias_every_) * period_s_;
   sigma_g_d_ = params_.gyro_noise_density_radps_per_sqrtHz / std::sqrt(period_s_);
   sigma_a_d_ = params_.accel_noise_density_mps2_per_sqrtHz / std::sqrt(period_s_);
-  sigma_bg_d_ = params_.gyro_bias_random_walk_radps2_per_sqrtHz * std::sqrt(period_s_);
-  sigma_ba_d_ = params_.accel_bias_random_walk_mps3_per_sqrtHz * std::sqrt(period_s_);
+  sigma_bg_d_ = params_.gyro_bias_random_walk_radps2_per_sqrtHz * std::sqrt(bias_period_s);
+  sigma_ba_d_ = params_.accel_bias_random_walk_mps3_per_sqrtHz * std::sqrt(bias_period_s);
   if (params_.noise_enabled) {
     b_g_ = params_.gyro_initial_bias_sigma_radps * normal3(rng_);
     b_a_ = params_.accel_initial_bias_sigma_mps2 * normal3(rng_);
@@ -86,13 +93,18 @@ bool Imu::step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, cons
   s.gyro_B_radps = omega_B_radps;
   s.accel_B_mps2 = R_WB.transpose() * (a_W_mps2 + gravity_mps2_ * Vec3::UnitZ());
   if (noise_enabled_) {
-    // fixed draw order per sample: gyro white, accel white, gyro bias step, accel bias step
-    double n[12];
-    rng_.fill_normal(n, 12);
+    // fixed draw order: gyro white, accel white; after every K-th sample gyro bias step,
+    // accel bias step (K = 1: the same 12 draws per sample, in the same order, as before K)
+    double n[6];
+    rng_.fill_normal(n, 6);
     s.gyro_B_radps += b_g_ + sigma_g_d_ * Vec3(n[0], n[1], n[2]);
     s.accel_B_mps2 += b_a_ + sigma_a_d_ * Vec3(n[3], n[4], n[5]);
-    b_g_ += sigma_bg_d_ * Vec3(n[6], n[7], n[8]);
-    b_a_ += sigma_ba_d_ * Vec3(n[9], n[10], n[11]);
+    if (--samples_to_bias_step_ == 0) {
+      samples_to_bias_step_ = bias_every_;
+      rng_.fill_normal(n, 6);
+      b_g_ += sigma_bg_d_ * Vec3(n[0], n[1], n[2]);
+      b_a_ += sigma_ba_d_ * Vec3(n[3], n[4], n[5]);
+    }
   }
   out = s;
   ++n_samples_;

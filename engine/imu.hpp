@@ -5,11 +5,17 @@
 //
 // Model, per sample k at t_k (discrete form of the continuous model used by Kalibr /
 // rotors_simulator; Δt = 1/rate_Hz):
-//   gyro_B  = ω_B + b_g + (σ_g / √Δt)·n         b_g(k+1) = b_g(k) + σ_bg·√Δt·n'
+//   gyro_B  = ω_B + b_g + (σ_g / √Δt)·n
 //   accel_B = R_WBᵀ (a_W + g e3) + b_a + (σ_a / √Δt)·n     (specific force; NWU, z up)
-//                                                b_a(k+1) = b_a(k) + σ_ba·√Δt·n'
 //   b_g(0) ~ N(0, σ_bg0² I3), b_a(0) ~ N(0, σ_ba0² I3)
-// with σ_g, σ_a the white-noise densities and σ_bg, σ_ba the bias random walks. Sampling
+// with σ_g, σ_a the white-noise densities and σ_bg, σ_ba the bias random walks, which
+// advance after every K-th sample (K = bias_update_every_samples, default 10):
+//   b_g ← b_g + σ_bg·√(KΔt)·n',   b_a ← b_a + σ_ba·√(KΔt)·n'
+// That is the per-sample random walk (K = 1) observed every K samples, held in between:
+// Var(b(t) − b(0)) = σ_b² t at each update, as before. Held, the bias misses at most
+// σ_b·√(KΔt) of drift, 4e-6 rad/s and 1e-4 m/s² at the defaults, against white noise of
+// 8e-3 rad/s and 0.38 m/s² per sample; and a sample draws 6 normals instead of 12 (the
+// draws were 40 % of a sample's cost). Sampling
 // is a zero-order hold of the truth at the first physics step with t >= t_k (no
 // anti-aliasing filter, no latency: the onboard IMU is read synchronously).
 //
@@ -42,6 +48,8 @@ struct ImuParams {
   double accel_noise_density_mps2_per_sqrtHz = 1.2e-2;  // σ_a
   double accel_bias_random_walk_mps3_per_sqrtHz = 1.0e-3;  // σ_ba
   double accel_initial_bias_sigma_mps2 = 0.1;  // σ_ba0 (≈ 10 mg)
+
+  int bias_update_every_samples = 10;  // K: the bias random walks advance every K samples
 };
 
 // "" when valid, else what is wrong, e.g. "imu.rate_Hz: must be > 0 (got 0)".
@@ -72,15 +80,17 @@ class alignas(64) Imu {
 
  private:
   // Layout: what step() reads and writes first, on three cache lines (the class is
-  // 64-byte aligned; the three parameters it reads are copied out of params_), then
+  // 64-byte aligned; the parameters it reads are copied out of params_), then
   // params_, which only the constructor and params() read (with the parameters first, a
   // sample touched five lines).
   double start_time_s_ = 0.0;   // params_.start_time_s
   double gravity_mps2_ = 0.0;   // params_.gravity_mps2
   double period_s_ = 0.0;
   double sigma_g_d_ = 0.0, sigma_a_d_ = 0.0;    // discrete white-noise σ per sample
-  double sigma_bg_d_ = 0.0, sigma_ba_d_ = 0.0;  // discrete bias increment σ per sample
+  double sigma_bg_d_ = 0.0, sigma_ba_d_ = 0.0;  // discrete bias increment σ per update
   bool noise_enabled_ = true;   // params_.noise_enabled
+  int bias_every_ = 1;          // params_.bias_update_every_samples
+  int samples_to_bias_step_ = 1;  // samples until the biases next advance (after that one)
   Rng rng_;
   Vec3 b_g_ = Vec3::Zero();
   Vec3 b_a_ = Vec3::Zero();

@@ -386,6 +386,7 @@ void read_sensors(Obj& o, SensorsDef& s) {
     m.num("accel_noise_density_mps2_per_sqrtHz", p.accel_noise_density_mps2_per_sqrtHz, closed(0.0, 10.0));
     m.num("accel_bias_random_walk_mps3_per_sqrtHz", p.accel_bias_random_walk_mps3_per_sqrtHz, closed(0.0, 10.0));
     m.num("accel_initial_bias_sigma_mps2", p.accel_initial_bias_sigma_mps2, closed(0.0, 10.0));
+    m.integer("bias_update_every_samples", p.bias_update_every_samples, 1, 1000000);
     m.done();
     if (std::string e = validate_imu_params(p); !e.empty()) fail(m.path(), e);
   }
@@ -436,7 +437,8 @@ json sensors_to_json(const SensorsDef& s) {
             {"gyro_initial_bias_sigma_radps", i.gyro_initial_bias_sigma_radps},
             {"accel_noise_density_mps2_per_sqrtHz", i.accel_noise_density_mps2_per_sqrtHz},
             {"accel_bias_random_walk_mps3_per_sqrtHz", i.accel_bias_random_walk_mps3_per_sqrtHz},
-            {"accel_initial_bias_sigma_mps2", i.accel_initial_bias_sigma_mps2}}},
+            {"accel_initial_bias_sigma_mps2", i.accel_initial_bias_sigma_mps2},
+            {"bias_update_every_samples", i.bias_update_every_samples}}},
           {"estimator",
            {{"compensate_latency", e.compensate_latency},
             {"max_pose_delay_s", e.max_pose_delay_s},

@@ -278,34 +278,84 @@ TEST(Imu, WhiteNoiseSigmaWithinSamplingError) {
 }
 
 TEST(Imu, BiasRandomWalkGrowsLikeSqrtTime) {
-  // b(t) = b0 + random walk: Var(b(t) − b0) = σ_b² t. Over M independent seeds (3 axes
-  // each) the sample variance has relative standard error √(2/(3M)).
-  ImuParams p;
-  p.gyro_noise_density_radps_per_sqrtHz = 0.0;
-  p.accel_noise_density_mps2_per_sqrtHz = 0.0;
-  const int M = 150;
-  const double T1 = 2.0, T2 = 8.0;
-  double v1g = 0.0, v2g = 0.0, v2a = 0.0;
-  for (int m = 0; m < M; ++m) {
-    Imu imu(p, derive_seed(99, static_cast<uint64_t>(m)));
-    const Vec3 bg0 = imu.gyro_bias_B_radps(), ba0 = imu.accel_bias_B_mps2();
-    ImuSample s;
-    const int n2 = static_cast<int>(std::llround(T2 / kDt));
-    for (int k = 0; k < n2; ++k) {
-      imu.step(k * kDt, Vec3::Zero(), Vec3::Zero(), Mat3::Identity(), s);
-      if (k + 1 == static_cast<int>(std::llround(T1 / kDt))) v1g += (imu.gyro_bias_B_radps() - bg0).squaredNorm();
+  // b(t) = b0 + random walk: Var(b(t) − b0) = σ_b² t, for the walk advanced every sample
+  // (K = 1) and every 10 (the default; T1 and T2 are update times). Over M independent
+  // seeds (3 axes each) the sample variance has relative standard error √(2/(3M)).
+  for (const int K : {1, 10}) {
+    SCOPED_TRACE("bias_update_every_samples = " + std::to_string(K));
+    ImuParams p;
+    p.gyro_noise_density_radps_per_sqrtHz = 0.0;
+    p.accel_noise_density_mps2_per_sqrtHz = 0.0;
+    p.bias_update_every_samples = K;
+    const int M = 150;
+    const double T1 = 2.0, T2 = 8.0;
+    double v1g = 0.0, v2g = 0.0, v2a = 0.0;
+    for (int m = 0; m < M; ++m) {
+      Imu imu(p, derive_seed(99, static_cast<uint64_t>(m)));
+      const Vec3 bg0 = imu.gyro_bias_B_radps(), ba0 = imu.accel_bias_B_mps2();
+      ImuSample s;
+      const int n2 = static_cast<int>(std::llround(T2 / kDt));
+      for (int k = 0; k < n2; ++k) {
+        imu.step(k * kDt, Vec3::Zero(), Vec3::Zero(), Mat3::Identity(), s);
+        if (k + 1 == static_cast<int>(std::llround(T1 / kDt))) v1g += (imu.gyro_bias_B_radps() - bg0).squaredNorm();
+      }
+      v2g += (imu.gyro_bias_B_radps() - bg0).squaredNorm();
+      v2a += (imu.accel_bias_B_mps2() - ba0).squaredNorm();
     }
-    v2g += (imu.gyro_bias_B_radps() - bg0).squaredNorm();
-    v2a += (imu.accel_bias_B_mps2() - ba0).squaredNorm();
+    v1g /= 3.0 * M;
+    v2g /= 3.0 * M;
+    v2a /= 3.0 * M;
+    const double tol = 4.0 * std::sqrt(2.0 / (3.0 * M));
+    const double sg = p.gyro_bias_random_walk_radps2_per_sqrtHz, sa = p.accel_bias_random_walk_mps3_per_sqrtHz;
+    EXPECT_NEAR(v1g / (sg * sg * T1), 1.0, tol);
+    EXPECT_NEAR(v2g / (sg * sg * T2), 1.0, tol);
+    EXPECT_NEAR(v2a / (sa * sa * T2), 1.0, tol);
   }
-  v1g /= 3.0 * M;
-  v2g /= 3.0 * M;
-  v2a /= 3.0 * M;
-  const double tol = 4.0 * std::sqrt(2.0 / (3.0 * M));
-  const double sg = p.gyro_bias_random_walk_radps2_per_sqrtHz, sa = p.accel_bias_random_walk_mps3_per_sqrtHz;
-  EXPECT_NEAR(v1g / (sg * sg * T1), 1.0, tol);
-  EXPECT_NEAR(v2g / (sg * sg * T2), 1.0, tol);
-  EXPECT_NEAR(v2a / (sa * sa * T2), 1.0, tol);
+}
+
+TEST(Imu, BiasAdvancesAfterEveryKthSampleAndIsHeldBetween) {
+  // The samples carry the bias of their time: held for K samples, then one step of the
+  // walk; K = 1 is the per-sample walk, draw for draw (a reference written out here: the
+  // two turn-on biases, then per sample gyro white, accel white, gyro step, accel step).
+  ImuParams p;
+  const uint64_t seed = 21;
+  {
+    p.bias_update_every_samples = 10;
+    Imu imu(p, seed);
+    Vec3 b = imu.gyro_bias_B_radps();
+    ImuSample s;
+    for (int k = 0; k < 95; ++k) {
+      ASSERT_TRUE(imu.step(k * kDt, Vec3::Zero(), Vec3::Zero(), Mat3::Identity(), s));
+      const bool advanced = imu.gyro_bias_B_radps() != b;
+      EXPECT_EQ(advanced, (k + 1) % 10 == 0) << "after sample " << k;
+      b = imu.gyro_bias_B_radps();
+    }
+  }
+  p.bias_update_every_samples = 1;
+  Imu imu(p, seed);
+  Rng ref(seed);
+  const double dt = 1.0 / p.rate_Hz;
+  auto n3 = [&] { const double x = ref.normal(), y = ref.normal(); return Vec3(x, y, ref.normal()); };
+  Vec3 b_g = p.gyro_initial_bias_sigma_radps * n3();
+  Vec3 b_a = p.accel_initial_bias_sigma_mps2 * n3();
+  const Vec3 omega(0.1, -0.2, 0.3), a_W(0.5, 0.0, -1.0);
+  for (int k = 0; k < 200; ++k) {
+    ImuSample s;
+    ASSERT_TRUE(imu.step(k * kDt, omega, a_W, Mat3::Identity(), s));
+    // (the IMU's association: truth + (bias + noise))
+    const Vec3 gyro = omega + (b_g + p.gyro_noise_density_radps_per_sqrtHz / std::sqrt(dt) * n3());
+    const Vec3 f_B = Mat3::Identity().transpose() * (a_W + p.gravity_mps2 * Vec3::UnitZ());
+    const Vec3 accel = f_B + (b_a + p.accel_noise_density_mps2_per_sqrtHz / std::sqrt(dt) * n3());
+    b_g += p.gyro_bias_random_walk_radps2_per_sqrtHz * std::sqrt(dt) * n3();
+    b_a += p.accel_bias_random_walk_mps3_per_sqrtHz * std::sqrt(dt) * n3();
+    ASSERT_EQ(s.gyro_B_radps, gyro) << "sample " << k;
+    ASSERT_EQ(s.accel_B_mps2, accel) << "sample " << k;
+    ASSERT_EQ(imu.gyro_bias_B_radps(), b_g) << "sample " << k;
+    ASSERT_EQ(imu.accel_bias_B_mps2(), b_a) << "sample " << k;
+  }
+  ImuParams bad;
+  bad.bias_update_every_samples = 0;
+  EXPECT_NE(validate_imu_params(bad).find("imu.bias_update_every_samples"), std::string::npos);
 }
 
 TEST(Imu, DeterministicPerSeedAndRejectsBadInput) {
