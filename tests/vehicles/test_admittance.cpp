@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cmath>
+#include <vector>
 
 #include "vehicles/admittance.hpp"
 #include "vehicles/low_pass_filter.hpp"
@@ -135,6 +136,54 @@ TEST(Admittance, EachAxisIntegratesWithItsOwnGains) {
   }
   // and the gains matter: x (μ = 2, δ = 1, σ = 0.5) and y (μ = 1, δ = 3, σ = 0) part ways
   EXPECT_GT(std::abs(a.output().p_a_W_m.x() / F.x() - a.output().p_a_W_m.y() / F.y()), 0.1);
+}
+
+TEST(Admittance, RetunedGainsAndStepsActAtOnce) {
+  // Live tuning: after steps with other gains (or another dt) and a reset, an Admittance
+  // behaves exactly like a fresh one with the new gains: nothing of the old ones is kept.
+  // Each change below touches one number (one axis of μ, δ or σ, or dt).
+  AdmittanceParams base;
+  base.mu_kg = Vec3(2.0, 1.0, 2.0);
+  base.delta_Nspm = Vec3(1.0, 3.0, 1.0);
+  base.sigma_Npm = Vec3(0.5, 0.0, 0.5);
+  const Vec3 p_d(0, 0, 1);
+  const Vec3 F(0.4, -0.3, 0.2);
+  struct Change {
+    const char* what;
+    AdmittanceParams params;
+    double dt;
+  };
+  std::vector<Change> changes;
+  for (int k = 0; k < 3; ++k) {
+    Change c{"mu", base, 0.002};
+    c.params.mu_kg[k] = 3.0;
+    changes.push_back(c);
+    c = Change{"delta", base, 0.002};
+    c.params.delta_Nspm[k] = 2.0;
+    changes.push_back(c);
+    c = Change{"sigma", base, 0.002};
+    c.params.sigma_Npm[k] = 4.0;
+    changes.push_back(c);
+  }
+  changes.push_back(Change{"dt", base, 0.001});
+  for (const Change& c : changes) {
+    Admittance used;
+    used.reset(p_d, Vec3::Zero(), hover_at(p_d));
+    for (int n = 0; n < 50; ++n) used.step(base, hover_at(p_d, F), 0.002);
+    used.reset(p_d, Vec3::Zero(), hover_at(p_d));
+    Admittance fresh;
+    fresh.reset(p_d, Vec3::Zero(), hover_at(p_d));
+    bool moved = false;
+    for (int n = 1; n <= 500; ++n) {
+      const AdmittanceOutput a = used.step(c.params, hover_at(p_d, F), c.dt);
+      const AdmittanceOutput b = fresh.step(c.params, hover_at(p_d, F), c.dt);
+      ASSERT_EQ(a.p_a_W_m, b.p_a_W_m) << c.what << " step " << n;
+      ASSERT_EQ(a.v_a_W_mps, b.v_a_W_mps) << c.what << " step " << n;
+      ASSERT_EQ(a.a_a_W_mps2, b.a_a_W_mps2) << c.what << " step " << n;
+      moved = moved || a.p_a_W_m != p_d;
+    }
+    EXPECT_TRUE(moved) << c.what;
+  }
 }
 
 // No force: the reference IS the desired trajectory, even one faster than max_speed
