@@ -74,39 +74,6 @@ void Admittance::rebase(const AdmittanceInput& desired) {
   de_W_mps_ = out_.v_a_W_mps - desired.v_d_W_mps;
 }
 
-void Admittance::update_gains(const AdmittanceParams& params, double dt_s) {
-  AxisGains& g = gains_;
-  g.dt = dt_s;
-  g.mu_raw = params.mu_kg;
-  g.delta_raw = params.delta_Nspm;
-  g.sigma_raw = params.sigma_Npm;
-  for (int k = 0; k < 3; ++k) {
-    const double mu = std::isfinite(params.mu_kg[k]) ? std::max(params.mu_kg[k], 1e-6) : 1.0;
-    const double delta = std::isfinite(params.delta_Nspm[k]) ? std::max(params.delta_Nspm[k], 0.0) : 0.0;
-    const double sigma = std::isfinite(params.sigma_Npm[k]) ? std::max(params.sigma_Npm[k], 0.0) : 0.0;
-    g.mu[k] = mu;
-    g.delta[k] = delta;
-    g.sigma[k] = sigma;
-    // an axis with the same (μ, δ, σ) as an earlier one uses that one's transition (the
-    // same function of the same numbers): isotropic gains touch one Transition, not three
-    int j = 0;
-    while (j < k && !(g.mu[j] == mu && g.delta[j] == delta && g.sigma[j] == sigma)) ++j;
-    g.transition[static_cast<size_t>(k)] = j;
-    Transition& tr = transition_[static_cast<size_t>(j)];
-    if (tr.dt != dt_s || tr.mu != mu || tr.delta != delta || tr.sigma != sigma) {
-      Mat3 M;
-      M << 0.0, 1.0, 0.0,
-           -sigma / mu, -delta / mu, 1.0 / mu,
-           0.0, 0.0, 0.0;
-      tr.E = expm3(M * dt_s);
-      tr.dt = dt_s;
-      tr.mu = mu;
-      tr.delta = delta;
-      tr.sigma = sigma;
-    }
-  }
-}
-
 const AdmittanceOutput& Admittance::step(const AdmittanceParams& params, const AdmittanceInput& in,
                                          double dt_s) {
   if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return out_;
@@ -136,15 +103,28 @@ const AdmittanceOutput& Admittance::step(const AdmittanceParams& params, const A
 
   // eq. 39-40 in deviation form μ ë + δ ė + σ e = F_a, integrated exactly per axis:
   // d/dt (e, ė, F_a) = [[0, 1, 0], [−σ/μ, −δ/μ, 1/μ], [0, 0, 0]] (e, ė, F_a)
-  if (!(dt_s == gains_.dt && params.mu_kg == gains_.mu_raw && params.delta_Nspm == gains_.delta_raw &&
-        params.sigma_Npm == gains_.sigma_raw)) {
-    update_gains(params, dt_s);
-  }
-  const Vec3& mu = gains_.mu;
-  const Vec3& delta = gains_.delta;
-  const Vec3& sigma = gains_.sigma;
+  Vec3 mu, delta, sigma;
   for (int k = 0; k < 3; ++k) {
-    const Mat3& E = transition_[static_cast<size_t>(gains_.transition[static_cast<size_t>(k)])].E;
+    mu[k] = std::isfinite(params.mu_kg[k]) ? std::max(params.mu_kg[k], 1e-6) : 1.0;
+    delta[k] = std::isfinite(params.delta_Nspm[k]) ? std::max(params.delta_Nspm[k], 0.0) : 0.0;
+    sigma[k] = std::isfinite(params.sigma_Npm[k]) ? std::max(params.sigma_Npm[k], 0.0) : 0.0;
+    // an axis with the same (μ, δ, σ) as an earlier one uses that one's transition (the
+    // same function of the same numbers): isotropic gains touch one Transition, not three
+    int j = 0;
+    while (j < k && !(mu[j] == mu[k] && delta[j] == delta[k] && sigma[j] == sigma[k])) ++j;
+    Transition& tr = transition_[j];
+    if (tr.dt != dt_s || tr.mu != mu[k] || tr.delta != delta[k] || tr.sigma != sigma[k]) {
+      Mat3 M;
+      M << 0.0, 1.0, 0.0,
+           -sigma[k] / mu[k], -delta[k] / mu[k], 1.0 / mu[k],
+           0.0, 0.0, 0.0;
+      tr.E = expm3(M * dt_s);
+      tr.dt = dt_s;
+      tr.mu = mu[k];
+      tr.delta = delta[k];
+      tr.sigma = sigma[k];
+    }
+    const Mat3& E = tr.E;
     const double e = e_W_m_[k], de = de_W_mps_[k], F = o.F_a_W_N[k];
     e_W_m_[k] = E(0, 0) * e + E(0, 1) * de + E(0, 2) * F;
     de_W_mps_[k] = E(1, 0) * e + E(1, 1) * de + E(1, 2) * F;

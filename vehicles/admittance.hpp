@@ -89,20 +89,6 @@ class Admittance {
     Mat3 E = Mat3::Identity();
   };
   std::array<Transition, 3> transition_{};
-  // The per-axis (μ, δ, σ) as step() uses them (sanitised) and the transition each axis
-  // uses, for the raw parameters and dt they were made from: a step whose parameters and
-  // dt are those (every step but after a change) reads them instead of sanitising nine
-  // numbers and searching the transitions again. NaN raw values never compare equal, so
-  // such parameters are sanitised every step; dt = −1 matches no step (dt > 0 there).
-  struct AxisGains {
-    double dt = -1.0;
-    Vec3 mu_raw = Vec3::Zero(), delta_raw = Vec3::Zero(), sigma_raw = Vec3::Zero();
-    Vec3 mu = Vec3::Ones(), delta = Vec3::Zero(), sigma = Vec3::Zero();
-    std::array<int, 3> transition{0, 1, 2};
-  };
-  AxisGains gains_;
-  // (params, dt) => gains_ for them, transitions recomputed where (dt, μ, δ, σ) changed
-  void update_gains(const AdmittanceParams& params, double dt_s);
 
   LowPassFilter filter_;
   Vec3 e_W_m_ = Vec3::Zero();     // p_a − p_d
