@@ -88,6 +88,27 @@ TEST(StressCli, MemoryMapListsTheObjectsOfEveryVehicle) {
   EXPECT_NE(bad.out.find("--memory-map /nonexistent-dir/map.txt: cannot write"), std::string::npos) << bad.out;
 }
 
+TEST(StressCli, AnOptionWhereAValueBelongsIsAnErrorNotAFileName) {
+  // `--memory-map --quiet` once wrote a file named "--quiet" (CLI11 takes the next word as
+  // the value) and ran without --quiet: now the run stops before it starts, naming both
+  fs::remove("--quiet");
+  for (const char* option : {"--memory-map", "--out", "--scenario"}) {
+    const Cmd c = run_phui(std::string("stress -n 2 --duration 0.01 ") + option + " --quiet");
+    EXPECT_EQ(c.exit_status, 2) << option << ": " << c.out;
+    EXPECT_NE(c.out.find(std::string(option) + ": expected a value, got the option --quiet"), std::string::npos)
+        << c.out;
+    EXPECT_EQ(c.out.find("telemetry hash"), std::string::npos) << option << ": the run started";
+    EXPECT_FALSE(fs::exists("--quiet")) << option;
+  }
+  // such a file is still reachable as ./--name
+  const std::string dir = fs::temp_directory_path() / ("phui_stress_dashes_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const Cmd c = run_phui("stress -n 2 --duration 0.01 --quiet --out \"" + dir + "/--summary.json\"");
+  EXPECT_EQ(c.exit_status, 0) << c.out;
+  EXPECT_TRUE(fs::exists(dir + "/--summary.json"));
+  fs::remove_all(dir);
+}
+
 TEST(StressCli, CompareBareMeasuresTheSameBodiesAfterTheRunWithoutChangingIt) {
   const std::string base = fs::temp_directory_path() / ("phui_stress_bare_" + std::to_string(::getpid()));
   auto summary = [&](const std::string& extra, const std::string& tag, std::string* text) {

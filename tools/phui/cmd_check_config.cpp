@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/option_values.hpp"
 #include "vehicles/vehicle_params_json.hpp"
 
 namespace phui::cli {
@@ -63,6 +64,7 @@ int run(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--print", print, "also print the complete configuration each valid file resolves to");
   try {
+    phui::cli::reject_option_values(app);
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;  // --help is not an error

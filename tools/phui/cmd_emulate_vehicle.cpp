@@ -22,6 +22,7 @@
 #include "engine/vehicle_emulator.hpp"
 #include "server/mavlink/emulator_link.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/option_values.hpp"
 #include "vehicles/backend.hpp"
 #include "vehicles/vehicle_params_json.hpp"
 
@@ -80,6 +81,7 @@ int run(int argc, char** argv) {
   app.add_flag("--airborne", airborne, "start armed and hovering (as a pilot left it) instead of landed");
   app.add_flag("--quiet", quiet, "no event lines on stderr");
   try {
+    phui::cli::reject_option_values(app);
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;

@@ -22,6 +22,7 @@
 #include <CLI/CLI.hpp>
 
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/option_values.hpp"
 
 namespace phui::cli {
 namespace {
@@ -117,6 +118,7 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(0.01, 600.0))
       ->capture_default_str();
   try {
+    phui::cli::reject_option_values(app);
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;

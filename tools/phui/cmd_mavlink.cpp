@@ -21,6 +21,7 @@
 #include "server/mavlink/mavlink_codec.hpp"
 #include "server/mavlink/mavlink_messages.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/option_values.hpp"
 
 namespace {
 
@@ -429,6 +430,8 @@ int run_mavlink(int argc, char** argv) {
       "unknown_id, bad_length, unsupported_incompat_flags, bad_signature, truncated, ...).");
 
   auto* table = app.add_subcommand("table", "print the message table (ids, CRC_EXTRA, fields, offsets) as JSON");
+
+  phui::cli::reject_option_values(app);
 
   CLI11_PARSE(app, argc, argv);
 

@@ -15,6 +15,7 @@
 #include "engine/scenario.hpp"
 #include "engine/scenario_runner.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/option_values.hpp"
 #include "tools/phui/parallel_min_option.hpp"
 #include "tools/phui/progress_line.hpp"
 
@@ -76,6 +77,7 @@ int run(int argc, char** argv) {
   app.add_flag("--realtime", realtime, "pace the simulation to wall-clock time");
   app.add_flag("--quiet", quiet, "no progress and no table: only failed expectations");
   try {
+    phui::cli::reject_option_values(app);
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;

@@ -26,6 +26,7 @@
 #include "server/world_runner.hpp"
 #include "server/ws_server.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/option_values.hpp"
 #include "tools/phui/parallel_min_option.hpp"
 
 namespace {
@@ -71,6 +72,7 @@ int serve_main(int argc, char** argv) {
                  "attach a hardware link to a vehicle (repeatable): NAME=udp:LISTEN_PORT[:HOST:PORT] or "
                  "NAME=serial:DEVICE[:BAUD], then ,mocap=PORT ,bind=HOST ,body=N ,autopilot=px4|ardupilot "
                  ",setpoints=attitude|direct ,flow=on (docs/hardware.md)");
+  phui::cli::reject_option_values(app);
   CLI11_PARSE(app, argc, argv);
 
   if (token.empty())

@@ -37,6 +37,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/option_values.hpp"
 #include "vehicles/vehicle_params_json.hpp"
 #include "vehicles/wrench_splitter.hpp"
 
@@ -329,6 +330,7 @@ int run(int argc, char** argv) {
   app.add_option("--F-sa", F_sa, "activation threshold of every push button, N (default: the ring's own)")
       ->check(CLI::NonNegativeNumber);
   try {
+    phui::cli::reject_option_values(app);
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;  // --help is not an error

@@ -30,6 +30,7 @@
 #include "engine/world.hpp"
 #include "tools/phui/alloc_counter.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/option_values.hpp"
 #include "tools/phui/parallel_min_option.hpp"
 #include "tools/phui/progress_line.hpp"
 
@@ -180,6 +181,7 @@ int run(int argc, char** argv) {
                "results)");
   app.add_flag("--quiet", quiet, "no progress");
   try {
+    phui::cli::reject_option_values(app);
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;

@@ -17,6 +17,7 @@
 
 #include "engine/sweep.hpp"
 #include "tools/phui/cli_command.hpp"
+#include "tools/phui/option_values.hpp"
 
 namespace phui::cli {
 namespace {
@@ -37,6 +38,7 @@ int run(int argc, char** argv) {
   app.add_option("--phui", phui_bin, "phui binary the runs use (default: this one)");
   app.add_flag("--quiet", quiet, "no per-run lines");
   try {
+    phui::cli::reject_option_values(app);
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
