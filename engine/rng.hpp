@@ -11,7 +11,8 @@
 // the same doubles everywhere the C library's exp and log are correctly rounded (glibc's).
 // The ziggurat takes one 64-bit draw per normal in 98.8 % of the draws (layer index,
 // sign and a 53-bit uniform from disjoint bits), against a log, a sqrt and a division per
-// pair for the polar method: the simulated IMU draws 12 normals per sample.
+// pair for the polar method: the simulated IMU draws 6 normals per sample (and 6 more at
+// each step of its bias random walks).
 //
 // Sub-streams: derive_seed(world_seed, a, b) mixes identifiers into a new seed with
 // splitmix64, so each vehicle/sensor has its own stream and adding one vehicle never

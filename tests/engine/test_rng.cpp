@@ -37,7 +37,7 @@ TEST(Rng, ACopyContinuesTheSameStream) {
 }
 
 TEST(Rng, FillNormalGivesTheDrawsOfNormalInOrder) {
-  // the IMU's batch of 12 normals per sample: the same stream as 12 normal() calls, bit
+  // batches of 12 normals (the IMU draws batches of 6): the same stream as 12 normal() calls, bit
   // for bit, also where a draw falls outside its layer's core (1.2 % of 48 000 draws: the
   // wedge and the tail, which consume extra draws)
   Rng a(21), b(21);
