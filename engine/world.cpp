@@ -46,8 +46,6 @@ std::string num(double x) {
   return buf;
 }
 
-bool finite_vec(const Vec3& v) { return all_finite(v); }
-
 // (R_WH = R_WH_of(R_WB), F_W, τ_B) => the wrench with F_H = R_z(ψ)ᵀ F_W
 TruthWrench make_truth(const Mat3& R_WH, const Vec3& F_W, const Vec3& tau_B) {
   TruthWrench w;
@@ -172,7 +170,7 @@ std::string validate_world_def(const WorldDef& d) {
   if (!std::isfinite(d.physics_dt_s) || d.physics_dt_s <= 0.0 || d.physics_dt_s > 0.05) {
     return "world.physics_dt_s: must be in (0, 0.05] (got " + num(d.physics_dt_s) + ")";
   }
-  if (!finite_vec(d.gravity_W_mps2)) return "world.gravity_W_mps2: must be finite";
+  if (!all_finite(d.gravity_W_mps2)) return "world.gravity_W_mps2: must be finite";
   if (!std::isfinite(d.ground_half_extent_m) || d.ground_half_extent_m <= 0.0) {
     return "world.ground_half_extent_m: must be > 0 (got " + num(d.ground_half_extent_m) + ")";
   }
@@ -575,7 +573,7 @@ const World::AvatarSlot* World::slot(AvatarId id) const { return const_cast<Worl
 namespace {
 
 std::string check_plant_def(const PlantDef& d) {
-  if (!finite_vec(d.body_half_extents_m) || d.body_half_extents_m.minCoeff() <= 0.0)
+  if (!all_finite(d.body_half_extents_m) || d.body_half_extents_m.minCoeff() <= 0.0)
     return "plant_def.body_half_extents_m: must be > 0";
   if (!std::isfinite(d.arm_half_width_m) || d.arm_half_width_m <= 0.0)
     return "plant_def.arm_half_width_m: must be > 0 (got " + num(d.arm_half_width_m) + ")";
@@ -626,10 +624,10 @@ Result<VehicleId> World::add_vehicle(const VehicleDef& def) {
                 " Hz is not the physics rate " + num(1.0 / def_.physics_dt_s) +
                 " Hz divided by an integer (physics steps per control tick must be an integer)");
   }
-  if (!finite_vec(def.p_W_m)) return fail("p_W_m: must be finite");
+  if (!all_finite(def.p_W_m)) return fail("p_W_m: must be finite");
   if (!is_rotation(def.R_WB)) return fail("R_WB: must be a rotation matrix");
-  if (!finite_vec(def.v_W_mps)) return fail("v_W_mps: must be finite");
-  if (!finite_vec(def.omega_B_radps)) return fail("omega_B_radps: must be finite");
+  if (!all_finite(def.v_W_mps)) return fail("v_W_mps: must be finite");
+  if (!all_finite(def.omega_B_radps)) return fail("omega_B_radps: must be finite");
   if (std::string e = validate_trajectory_spec(def.trajectory); !e.empty()) return fail("trajectory: " + e);
   if (std::string e = check_plant_def(def.plant_def); !e.empty()) return fail(e);
   MocapParams mocap_p = def.sensors.mocap;
@@ -816,8 +814,8 @@ Result<AvatarId> World::add_avatar(const AvatarDef& def) {
     if (!std::isfinite(p.v) || p.v < 0.0) return fail(std::string(p.name) + ": must be >= 0 (got " + num(p.v) + ")");
   }
   if (!std::isfinite(def.damping_Nspm)) return fail("damping_Nspm: must be finite (< 0: from damping_ratio)");
-  if (!finite_vec(def.home_W_m)) return fail("home_W_m: must be finite");
-  if (!finite_vec(def.body_W_m)) return fail("body_W_m: must be finite");
+  if (!all_finite(def.home_W_m)) return fail("home_W_m: must be finite");
+  if (!all_finite(def.body_W_m)) return fail("body_W_m: must be finite");
 
   int index = -1;
   for (size_t i = 0; i < avatars_.size(); ++i) {
@@ -902,8 +900,8 @@ std::string World::act(AvatarId avatar, const AvatarAction& action) {
     }
   }
   if (action.kind == AvatarActionKind::PushPoint) {
-    if (!finite_vec(action.point_W_m)) return where + "point_W_m: must be finite";
-    if (!finite_vec(action.direction_W) || action.direction_W.norm() < 1e-9)
+    if (!all_finite(action.point_W_m)) return where + "point_W_m: must be finite";
+    if (!all_finite(action.direction_W) || action.direction_W.norm() < 1e-9)
       return where + "direction_W: must be a finite nonzero vector";
     if (action.follow && !action.vehicle.valid()) return where + "follow: PushPoint needs a vehicle to follow";
   }

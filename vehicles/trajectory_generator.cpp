@@ -40,8 +40,6 @@ double wrap_pi(double a) {
   return a - kPi;
 }
 
-bool finite3(const Vec3& v) { return all_finite(v); }
-
 std::string fmt(double x) {
   std::ostringstream os;
   os << x;
@@ -54,12 +52,12 @@ std::string validate_trajectory_spec(const TrajectorySpec& s) {
   if (!std::isfinite(s.yaw_rad)) return "yaw_rad must be finite (got " + fmt(s.yaw_rad) + ")";
   switch (s.kind) {
     case TrajectoryKind::Hover:
-      if (!finite3(s.position_W_m)) return "hover: position_W_m must be 3 finite numbers";
+      if (!all_finite(s.position_W_m)) return "hover: position_W_m must be 3 finite numbers";
       if (!(s.speed_mps > 0.0) || !std::isfinite(s.speed_mps))
         return "hover: speed_mps must be > 0 (got " + fmt(s.speed_mps) + ")";
       return "";
     case TrajectoryKind::Takeoff:
-      if (!finite3(s.position_W_m)) return "takeoff: position_W_m must be 3 finite numbers";
+      if (!all_finite(s.position_W_m)) return "takeoff: position_W_m must be 3 finite numbers";
       if (!(s.duration_s > 0.0) || !std::isfinite(s.duration_s))
         return "takeoff: duration_s must be > 0 (got " + fmt(s.duration_s) + ")";
       return "";
@@ -70,7 +68,7 @@ std::string validate_trajectory_spec(const TrajectorySpec& s) {
         return "land: speed_mps must be > 0 (got " + fmt(s.speed_mps) + ")";
       return "";
     case TrajectoryKind::Circle:
-      if (!finite3(s.position_W_m)) return "circle: position_W_m (centre) must be 3 finite numbers";
+      if (!all_finite(s.position_W_m)) return "circle: position_W_m (centre) must be 3 finite numbers";
       if (!(s.diameter_m > 0.0) || !std::isfinite(s.diameter_m))
         return "circle: diameter_m must be > 0 (got " + fmt(s.diameter_m) + ")";
       if (!(s.speed_mps > 0.0) || !std::isfinite(s.speed_mps))
@@ -82,7 +80,7 @@ std::string validate_trajectory_spec(const TrajectorySpec& s) {
         return "waypoints: at most " + std::to_string(kMaxWaypoints) + " waypoints (got " +
                std::to_string(s.waypoints_W_m.size()) + ")";
       for (size_t i = 0; i < s.waypoints_W_m.size(); ++i)
-        if (!finite3(s.waypoints_W_m[i]))
+        if (!all_finite(s.waypoints_W_m[i]))
           return "waypoints: waypoints_W_m[" + std::to_string(i) + "] must be 3 finite numbers";
       if (!(s.speed_mps > 0.0) || !std::isfinite(s.speed_mps))
         return "waypoints: speed_mps must be > 0 (got " + fmt(s.speed_mps) + ")";
