@@ -55,6 +55,7 @@ Imu::Imu(const ImuParams& params, uint64_t seed) : rng_(seed), params_(params) {
   start_time_s_ = params_.start_time_s;
   gravity_mps2_ = params_.gravity_mps2;
   noise_enabled_ = params_.noise_enabled;
+  average_ = params_.average_physics_steps;
   period_s_ = 1.0 / params_.rate_Hz;
   bias_every_ = params_.bias_update_every_samples;
   samples_to_bias_step_ = bias_every_;
@@ -80,18 +81,46 @@ bool Imu::step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, cons
   }
   last_t_s_ = t_s;
   const double t_slot = start_time_s_ + static_cast<double>(next_slot_) * period_s_;
-  if (t_s + kTimeEps_s < t_slot) return false;
+  const bool due = t_s + kTimeEps_s >= t_slot;
+  if (!average_ && !due) return false;
+  // truth: body rates and specific force f_B = R_WBᵀ (a_W + g e3)
+  const Vec3 f_B = R_WB.transpose() * (a_W_mps2 + gravity_mps2_ * Vec3::UnitZ());
+  ImuSample s;
+  if (average_) {
+    // (the first step of a window is assigned, not added to zeros: one step's mean is that
+    // step bit for bit, signed zeros included)
+    if (n_sum_++ == 0) {
+      sum_t_s_ = t_s;
+      sum_omega_B_radps_ = omega_B_radps;
+      sum_f_B_mps2_ = f_B;
+    } else {
+      sum_t_s_ += t_s;
+      sum_omega_B_radps_ += omega_B_radps;
+      sum_f_B_mps2_ += f_B;
+    }
+    if (!due) return false;
+    if (n_sum_ == 1) {
+      s.t_s = sum_t_s_;
+      s.gyro_B_radps = sum_omega_B_radps_;
+      s.accel_B_mps2 = sum_f_B_mps2_;
+    } else {
+      const double inv_n = 1.0 / static_cast<double>(n_sum_);
+      s.t_s = sum_t_s_ * inv_n;
+      s.gyro_B_radps = sum_omega_B_radps_ * inv_n;
+      s.accel_B_mps2 = sum_f_B_mps2_ * inv_n;
+    }
+    n_sum_ = 0;
+  } else {
+    s.t_s = t_s;
+    s.gyro_B_radps = omega_B_radps;
+    s.accel_B_mps2 = f_B;
+  }
   // the slot after t: ⌊(t + ε − start) / period⌋ + 1, where the quotient is ≥ 0 (t + ε ≥ t_slot
   // ≥ start), so truncation is the floor, without a call of libm's floor per sample (the
   // x86-64 baseline has no rounding instruction)
   const double slots = (t_s + kTimeEps_s - start_time_s_) / period_s_;
   next_slot_ = (slots >= 0.0 ? static_cast<int64_t>(slots) : static_cast<int64_t>(std::floor(slots))) + 1;
 
-  // truth: body rates and specific force f_B = R_WBᵀ (a_W + g e3)
-  ImuSample s;
-  s.t_s = t_s;
-  s.gyro_B_radps = omega_B_radps;
-  s.accel_B_mps2 = R_WB.transpose() * (a_W_mps2 + gravity_mps2_ * Vec3::UnitZ());
   if (noise_enabled_) {
     // fixed draw order: gyro white, accel white; after every K-th sample gyro bias step,
     // accel bias step (K = 1: the same 12 draws per sample, in the same order, as before K)

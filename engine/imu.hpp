@@ -13,11 +13,26 @@
 //   b_g ← b_g + σ_bg·√(KΔt)·n',   b_a ← b_a + σ_ba·√(KΔt)·n'
 // That is the per-sample random walk (K = 1) observed every K samples, held in between:
 // Var(b(t) − b(0)) = σ_b² t at each update, as before. Held, the bias misses at most
-// σ_b·√(KΔt) of drift, 4e-6 rad/s and 1e-4 m/s² at the defaults, against white noise of
-// 8e-3 rad/s and 0.38 m/s² per sample; and a sample draws 6 normals instead of 12 (the
-// draws were 40 % of a sample's cost). Sampling
-// is a zero-order hold of the truth at the first physics step with t >= t_k (no
-// anti-aliasing filter, no latency: the onboard IMU is read synchronously).
+// σ_b·√(KΔt) of drift, 6e-6 rad/s and 1.4e-4 m/s² at the defaults (500 Hz, K = 10),
+// against white noise of 5.8e-3 rad/s and 0.27 m/s² per sample; and a sample draws 6
+// normals instead of 12 (the draws were 40 % of a sample's cost).
+//
+// Sampling (average_physics_steps, default true): sample k is the mean of the truth over
+// the physics steps since sample k−1 (those with t_{k−1} < t ≤ t_k, t_k the first physics
+// step with t ≥ its slot), stamped with the mean of their times: a boxcar decimation
+// filter, as a MEMS IMU's digital low-pass before its output data rate. At the default
+// 500 Hz output and 1 kHz physics a sample averages two steps and is stamped half a step
+// before the second (the mean of a linearly varying signal is its value there). No motion
+// is lost between samples: a 1 ms impact's velocity change is in the accelerometer's
+// mean, where a point sample at 500 Hz would miss every other one. The white noise is
+// drawn per output sample at σ/√Δt, Δt = 1/rate_Hz: the same as the mean of the 1 kHz
+// samples' noise (σ/√(1 ms)/√2). With one physics step per sample (rate_Hz = the physics
+// rate) or average_physics_steps false, a sample is the truth at its physics step (a
+// zero-order hold), bit for bit the point sampling of before. No latency: the onboard
+// IMU is read synchronously. The default output rate is the stack's control rate, at
+// which the estimate is read: the estimator takes one sample per control tick. Its error
+// in the paper scenarios is that of 1 kHz point samples (docs/performance.md §2,
+// session 18).
 //
 // Default densities: MPU-6000 datasheet × 3 for in-flight vibration (chosen; the paper's
 // MK-Quadro IMU is analog, ±2 g / ±300 °/s, and its noise is not given):
@@ -36,7 +51,11 @@
 namespace phui {
 
 struct ImuParams {
-  double rate_Hz = 1000.0;
+  // output data rate; default 500 Hz = the stack's control rate, which reads the estimate
+  double rate_Hz = 500.0;
+  // a sample is the mean of the physics steps since the previous one (false: the truth at
+  // the sample's step)
+  bool average_physics_steps = true;
   double start_time_s = 0.0;  // time of the first sample slot
   bool noise_enabled = true;  // false: exact truth (biases and noise all zero)
   double gravity_mps2 = kGravity_mps2;
@@ -79,24 +98,30 @@ class alignas(64) Imu {
   int64_t rejected_inputs() const { return n_rejected_; }
 
  private:
-  // Layout: what step() reads and writes first, on three cache lines (the class is
-  // 64-byte aligned; the parameters it reads are copied out of params_), then
-  // params_, which only the constructor and params() read (with the parameters first, a
-  // sample touched five lines).
+  // Layout (the class is 64-byte aligned; what step() reads is copied out of params_,
+  // which only the constructor and params() read, after four lines): line 0 what every
+  // physics step reads and writes; line 1 the sums it adds to and the white-noise σ; lines
+  // 2–3 what only a sample touches. A step between samples touches two lines, a sample four.
   double start_time_s_ = 0.0;   // params_.start_time_s
-  double gravity_mps2_ = 0.0;   // params_.gravity_mps2
   double period_s_ = 0.0;
-  double sigma_g_d_ = 0.0, sigma_a_d_ = 0.0;    // discrete white-noise σ per sample
-  double sigma_bg_d_ = 0.0, sigma_ba_d_ = 0.0;  // discrete bias increment σ per update
+  double gravity_mps2_ = 0.0;   // params_.gravity_mps2
+  double last_t_s_ = -1e300;
+  int64_t next_slot_ = 0;
+  // the truth summed over the physics steps since the last sample (average_), n_sum_ of them
+  double sum_t_s_ = 0.0;
+  int n_sum_ = 0;
+  bool average_ = true;         // params_.average_physics_steps
   bool noise_enabled_ = true;   // params_.noise_enabled
-  int bias_every_ = 1;          // params_.bias_update_every_samples
-  int samples_to_bias_step_ = 1;  // samples until the biases next advance (after that one)
+  Vec3 sum_omega_B_radps_ = Vec3::Zero();
+  Vec3 sum_f_B_mps2_ = Vec3::Zero();
+  double sigma_g_d_ = 0.0, sigma_a_d_ = 0.0;    // discrete white-noise σ per sample
   Rng rng_;
   Vec3 b_g_ = Vec3::Zero();
+  int bias_every_ = 1;          // params_.bias_update_every_samples
+  int samples_to_bias_step_ = 1;  // samples until the biases next advance (after that one)
   Vec3 b_a_ = Vec3::Zero();
-  int64_t next_slot_ = 0;
-  double last_t_s_ = -1e300;
   int64_t n_samples_ = 0;
+  double sigma_bg_d_ = 0.0, sigma_ba_d_ = 0.0;  // discrete bias increment σ per update
   int64_t n_rejected_ = 0;
   ImuParams params_;
 };

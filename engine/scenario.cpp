@@ -380,6 +380,7 @@ void read_sensors(Obj& o, SensorsDef& s) {
     Obj m(*j, o.at("imu"));
     ImuParams& p = s.imu;
     m.num("rate_Hz", p.rate_Hz, left_open(0.0, 100000.0));
+    m.boolean("average_physics_steps", p.average_physics_steps);
     m.num("gyro_noise_density_radps_per_sqrtHz", p.gyro_noise_density_radps_per_sqrtHz, closed(0.0, 1.0));
     m.num("gyro_bias_random_walk_radps2_per_sqrtHz", p.gyro_bias_random_walk_radps2_per_sqrtHz, closed(0.0, 1.0));
     m.num("gyro_initial_bias_sigma_radps", p.gyro_initial_bias_sigma_radps, closed(0.0, 1.0));
@@ -432,6 +433,7 @@ json sensors_to_json(const SensorsDef& s) {
             {"dropout_windows", windows}}},
           {"imu",
            {{"rate_Hz", i.rate_Hz},
+            {"average_physics_steps", i.average_physics_steps},
             {"gyro_noise_density_radps_per_sqrtHz", i.gyro_noise_density_radps_per_sqrtHz},
             {"gyro_bias_random_walk_radps2_per_sqrtHz", i.gyro_bias_random_walk_radps2_per_sqrtHz},
             {"gyro_initial_bias_sigma_radps", i.gyro_initial_bias_sigma_radps},

@@ -199,7 +199,9 @@ TEST(BulletHeap, APairReservationBelowMinusOneIsRejected) {
 TEST(BulletHeap, PairsThatFormAgainAllocateNothing) {
   // 4 vehicles: a crossing pair (uav2, uav3 shuttle between their cells at 0.5 m/s on lines
   // 0.4 m apart, so their boxes overlap each time they pass, every 4 s) next to a hovering
-  // and a circling one
+  // and a circling one; without sensor noise, so that the pair's meetings repeat closely
+  // (with it, a meeting that overlaps more ring segments than the first ones grows the
+  // pair's child-pair cache: new blocks, rightly)
   StressConfig c;
   c.vehicles = 4;
   c.duration_s = 28.0;
@@ -208,7 +210,10 @@ TEST(BulletHeap, PairsThatFormAgainAllocateNothing) {
   WorldDef wd = sc.world;
   wd.reserve_pairs = 0;  // recycling on its own, without the World's reservation
   World w(wd);
-  for (const ScenarioVehicle& v : sc.vehicles) ASSERT_TRUE(w.add_vehicle(v.def));
+  for (ScenarioVehicle v : sc.vehicles) {
+    v.def.sensors.noise = false;
+    ASSERT_TRUE(w.add_vehicle(v.def));
+  }
   // the first meetings: their pairs' blocks come from malloc (the second one also grows the
   // child-pair cache of the pair: the rings overlap in more segment pairs than the first time)
   w.step_for(12.0);

@@ -217,6 +217,7 @@ TEST(MotionCapture, RejectsBadInputAndParams) {
 TEST(Imu, SpecificForceOfTheTruth) {
   ImuParams p;
   p.noise_enabled = false;
+  p.rate_Hz = 1000.0;  // a sample per step: each one the truth of its step
   Imu imu(p, 1);
   ImuSample s;
   // at rest, level: f_B = (0, 0, g), ω = 0
@@ -234,13 +235,110 @@ TEST(Imu, SpecificForceOfTheTruth) {
 }
 
 TEST(Imu, SamplesAtItsRate) {
-  for (const double dt : {0.001, 0.0005, 0.00025}) {
-    Imu imu(ImuParams{}, 2);
+  for (const double rate_Hz : {500.0, 1000.0}) {
+    for (const bool average : {true, false}) {
+      for (const double dt : {0.001, 0.0005, 0.00025}) {
+        ImuParams p;
+        p.rate_Hz = rate_Hz;
+        p.average_physics_steps = average;
+        Imu imu(p, 2);
+        ImuSample s;
+        int n = 0;
+        const int steps = static_cast<int>(std::llround(2.0 / dt));
+        for (int k = 0; k < steps; ++k) n += imu.step(k * dt, Vec3::Zero(), Vec3::Zero(), Mat3::Identity(), s);
+        EXPECT_NEAR(n, 2.0 * rate_Hz, 1) << "rate " << rate_Hz << " Hz, dt " << dt << ", average " << average;
+      }
+    }
+  }
+}
+
+// truth that varies every step (k: the physics step): rates, acceleration and attitude
+Vec3 omega_at(int k) { return Vec3(0.01 * k, -0.02 * k, 0.3 + 0.001 * k * k); }
+Vec3 accel_at(int k) { return Vec3(0.5 * std::sin(0.3 * k), -0.2 * k, 1.0 + 0.1 * std::cos(k)); }
+Mat3 attitude_at(int k) { return Rx(0.02 * k) * tilted(); }
+
+TEST(Imu, SampleIsTheMeanOfItsPhysicsStepsStampedAtTheirMeanTime) {
+  // 500 Hz from 1 kHz steps: sample j averages steps 2j−1 and 2j (the first, step 0 alone)
+  ImuParams p;
+  p.noise_enabled = false;
+  Imu imu(p, 4);
+  int n = 0;
+  for (int k = 0; k < 40; ++k) {
     ImuSample s;
-    int n = 0;
-    const int steps = static_cast<int>(std::llround(2.0 / dt));
-    for (int k = 0; k < steps; ++k) n += imu.step(k * dt, Vec3::Zero(), Vec3::Zero(), Mat3::Identity(), s);
-    EXPECT_NEAR(n, 2000, 1) << "dt " << dt;
+    const bool sampled = imu.step(k * kDt, omega_at(k), accel_at(k), attitude_at(k), s);
+    ASSERT_EQ(sampled, k % 2 == 0) << "step " << k;
+    if (!sampled) continue;
+    ++n;
+    const int first = k == 0 ? 0 : k - 1;
+    Vec3 w = Vec3::Zero(), f = Vec3::Zero();
+    double t = 0.0;
+    for (int i = first; i <= k; ++i) {
+      w += omega_at(i);
+      f += attitude_at(i).transpose() * (accel_at(i) + kGravity_mps2 * Vec3::UnitZ());
+      t += i * kDt;
+    }
+    const double m = k - first + 1;
+    EXPECT_NEAR(s.t_s, t / m, 1e-15) << "step " << k;
+    EXPECT_NEAR((s.gyro_B_radps - w / m).norm(), 0.0, 1e-14) << "step " << k;
+    EXPECT_NEAR((s.accel_B_mps2 - f / m).norm(), 0.0, 1e-13) << "step " << k;
+  }
+  EXPECT_EQ(n, 20);
+}
+
+TEST(Imu, WithOneStepPerSampleOrWithoutAveragingASampleIsItsStepsTruth) {
+  // the zero-order hold: bit for bit the truth of the sample's step, noise included (the
+  // same draws), whether averaging is on with one step per sample or off at any rate
+  for (const double rate_Hz : {1000.0, 500.0}) {
+    ImuParams on, off;
+    on.rate_Hz = off.rate_Hz = rate_Hz;
+    off.average_physics_steps = false;
+    Imu a(on, 9), b(off, 9);
+    ImuParams hold = off;
+    hold.noise_enabled = false;
+    Imu c(hold, 9);
+    for (int k = 0; k < 200; ++k) {
+      ImuSample sa, sb, sc;
+      const bool ya = a.step(k * kDt, omega_at(k), accel_at(k), attitude_at(k), sa);
+      const bool yb = b.step(k * kDt, omega_at(k), accel_at(k), attitude_at(k), sb);
+      ASSERT_TRUE(c.step(k * kDt, omega_at(k), accel_at(k), attitude_at(k), sc) == yb);
+      ASSERT_EQ(ya, yb) << "step " << k;
+      if (!yb) continue;
+      const Vec3 f = attitude_at(k).transpose() * (accel_at(k) + kGravity_mps2 * Vec3::UnitZ());
+      ASSERT_EQ(sb.t_s, k * kDt);
+      ASSERT_EQ(sc.gyro_B_radps, omega_at(k)) << "step " << k;
+      ASSERT_EQ(sc.accel_B_mps2, f) << "step " << k;
+      if (rate_Hz == 1000.0) {
+        ASSERT_EQ(sa.t_s, sb.t_s);
+        ASSERT_EQ(sa.gyro_B_radps, sb.gyro_B_radps) << "step " << k;
+        ASSERT_EQ(sa.accel_B_mps2, sb.accel_B_mps2) << "step " << k;
+      }
+    }
+  }
+}
+
+TEST(Imu, AnImpactBetweenSamplesIsInTheAveragedVelocityChange) {
+  // a 1 ms, 50 m/s² impact at an odd step (between two 500 Hz samples): the averaged
+  // samples integrate to the truth's velocity change, Σ f·(2 ms) = Σ a·(1 ms) (level, no
+  // rotation: f − g e3 is the acceleration); a point sample at 500 Hz never sees it
+  for (const bool average : {true, false}) {
+    ImuParams p;
+    p.noise_enabled = false;
+    p.average_physics_steps = average;
+    Imu imu(p, 5);
+    Vec3 dv_truth = Vec3::Zero(), dv_imu = Vec3::Zero();
+    for (int k = 1; k <= 20; ++k) {  // (the impact's sample averages steps 11 and 12)
+      const Vec3 a = k == 11 ? Vec3(50.0, 0.0, 0.0) : Vec3::Zero();
+      dv_truth += a * kDt;
+      ImuSample s;
+      if (imu.step(k * kDt, Vec3::Zero(), a, Mat3::Identity(), s)) {
+        dv_imu += (s.accel_B_mps2 - kGravity_mps2 * Vec3::UnitZ()) * (2.0 * kDt);
+      }
+    }
+    if (average) {
+      EXPECT_NEAR((dv_imu - dv_truth).norm(), 0.0, 1e-12);
+    } else {
+      EXPECT_EQ(dv_imu, Vec3::Zero());
+    }
   }
 }
 
@@ -249,6 +347,7 @@ TEST(Imu, WhiteNoiseSigmaWithinSamplingError) {
   p.gyro_bias_random_walk_radps2_per_sqrtHz = 0.0;  // constant bias: subtract the truth
   p.accel_bias_random_walk_mps3_per_sqrtHz = 0.0;
   Imu imu(p, 3);
+  const double dt = 1.0 / p.rate_Hz;  // a step per sample
   const Vec3 w(0.1, -0.2, 0.3);
   const Mat3 R = tilted();
   const Vec3 f_true = R.transpose() * (kGravity_mps2 * Vec3::UnitZ());
@@ -256,7 +355,7 @@ TEST(Imu, WhiteNoiseSigmaWithinSamplingError) {
   Vec3 mg = Vec3::Zero(), sg = Vec3::Zero(), ma = Vec3::Zero(), sa = Vec3::Zero();
   for (int k = 0; k < N; ++k) {
     ImuSample s;
-    ASSERT_TRUE(imu.step(k * kDt, w, Vec3::Zero(), R, s));
+    ASSERT_TRUE(imu.step(k * dt, w, Vec3::Zero(), R, s));
     const Vec3 eg = s.gyro_B_radps - w - imu.gyro_bias_B_radps();
     const Vec3 ea = s.accel_B_mps2 - f_true - imu.accel_bias_B_mps2();
     mg += eg;
@@ -318,6 +417,7 @@ TEST(Imu, BiasAdvancesAfterEveryKthSampleAndIsHeldBetween) {
   // walk; K = 1 is the per-sample walk, draw for draw (a reference written out here: the
   // two turn-on biases, then per sample gyro white, accel white, gyro step, accel step).
   ImuParams p;
+  p.rate_Hz = 1000.0;  // a sample per step
   const uint64_t seed = 21;
   {
     p.bias_update_every_samples = 10;
@@ -332,6 +432,7 @@ TEST(Imu, BiasAdvancesAfterEveryKthSampleAndIsHeldBetween) {
     }
   }
   p.bias_update_every_samples = 1;
+  p.rate_Hz = 1000.0;  // a sample per step
   Imu imu(p, seed);
   Rng ref(seed);
   const double dt = 1.0 / p.rate_Hz;
