@@ -20,6 +20,40 @@ option(PHUI_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" 
 # just the fuzzers and the libraries they link (scripts/test: build-fuzz, docs/ci.md).
 option(PHUI_FUZZ "Build the libFuzzer targets (clang; use with PHUI_SANITIZE)" OFF)
 
+# Instruction set of our own code. Bullet, CGAL and the other libraries are Debian's, built
+# for baseline x86-64; what this sets is how our code (the stack, sensors, world) is
+# compiled. "auto": x86-64-v3 (AVX2, FMA, BMI2: x86-64 server CPUs since about 2015) when
+# the machine that builds runs it, else baseline x86-64; or any -march value ("x86-64" for
+# a binary that runs on every x86-64 CPU, "native"). Results are deterministic for a build
+# (any thread count); builds for different instruction sets differ in the last bits
+# (Eigen's vectorised sums run in another order), so reference hashes are per instruction
+# set (docs/performance.md). Floating-point contraction is off for every build: no result
+# depends on where a compiler chose to fuse a multiply and an add.
+set(PHUI_ARCH auto CACHE STRING "-march for our code: auto (x86-64-v3 when this machine runs it), or a -march value")
+add_compile_options(-ffp-contract=off)
+set(PHUI_ARCH_USED "")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  if(PHUI_ARCH STREQUAL "auto")
+    set(_check ${CMAKE_BINARY_DIR}/phui_cpu_check.cpp)
+    file(WRITE ${_check} "int main() {\n  __builtin_cpu_init();\n"
+      "  return __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") && "
+      "__builtin_cpu_supports(\"bmi2\") ? 0 : 1;\n}\n")
+    try_run(PHUI_CPU_HAS_V3 PHUI_CPU_CHECK_COMPILED ${CMAKE_BINARY_DIR} ${_check})
+    if(PHUI_CPU_CHECK_COMPILED AND PHUI_CPU_HAS_V3 EQUAL 0)
+      set(PHUI_ARCH_USED x86-64-v3)
+    else()
+      set(PHUI_ARCH_USED x86-64)
+      message(WARNING "phui: this CPU does not run x86-64-v3 (AVX2, FMA, BMI2): building for baseline "
+        "x86-64 (slower; results differ in the last bits from x86-64-v3 builds)")
+    endif()
+  else()
+    set(PHUI_ARCH_USED ${PHUI_ARCH})
+  endif()
+  add_compile_options(-march=${PHUI_ARCH_USED})
+  message(STATUS "phui: our code built for -march=${PHUI_ARCH_USED} (PHUI_ARCH=${PHUI_ARCH})")
+endif()
+add_compile_definitions(PHUI_BUILD_ARCH="${PHUI_ARCH_USED}")
+
 # Warnings for our own code only (third-party headers are included as SYSTEM).
 set(PHUI_WARNINGS -Wall -Wextra -Wpedantic -Wshadow=local -Wno-missing-field-initializers)
 if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")

@@ -28,9 +28,13 @@ WORKDIR /src
 COPY scripts/install-deps scripts/install-deps
 RUN scripts/install-deps
 COPY . .
-# npm packages (lock files are in the tree now), then the Release build
+# npm packages (lock files are in the tree now), then the Release build. PHUI_ARCH: the
+# instruction set of our code (CMakeLists.txt); "auto" is x86-64-v3 when the building
+# machine runs it, and the image then needs such a CPU: --build-arg PHUI_ARCH=x86-64 builds
+# one for every x86-64 CPU (slower; results differ in the last bits).
+ARG PHUI_ARCH=auto
 RUN scripts/install-deps \
- && PHUI_BUILD_DIR=build PHUI_BUILD_TYPE=Release scripts/build
+ && PHUI_BUILD_DIR=build PHUI_BUILD_TYPE=Release scripts/build -DPHUI_ARCH=${PHUI_ARCH}
 # the web client, when the tree has one (web/dist is served by `phui serve --web`)
 RUN mkdir -p web/dist \
  && if [ -f web/package.json ]; then cd web && npm run build; fi

@@ -629,7 +629,8 @@ nlohmann::json StressSummary::to_json() const {
         {"seed", seed},
         {"physics_rate_Hz", physics_dt_s > 0 ? 1.0 / physics_dt_s : 0.0},
         {"control_rate_Hz", control_rate_Hz},
-        {"snapshot_every_steps", snapshot_every_steps}}},
+        {"snapshot_every_steps", snapshot_every_steps},
+        {"build_arch", PHUI_BUILD_ARCH}}},  // -march of our code (CMake PHUI_ARCH)
       {"sim_s", sim_s},
       {"steps", steps},
       {"speed",

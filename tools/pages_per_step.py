@@ -11,11 +11,16 @@ session 11 the by-object table (and why the lines, not the pages, are what costs
     tools/pages_per_step.py                      # build/phui, 8 and 24 vehicles
     tools/pages_per_step.py --vehicles 8 24 --duration 0.03 --skip 5
     tools/pages_per_step.py --by-object 8        # one run: lines and pages per object
+    tools/pages_per_step.py --by-pass 8          # one run: each object's lines in each pass
 
 --by-object N runs N vehicles once and attributes each access to the vehicle object it
 falls in (`phui stress --memory-map`, i.e. World::vehicle_memory): per object, the lines,
 distinct bytes and pages it contributes per vehicle-step and which of its lines a step
 touches (bytes well below 64 per line: data that packing would put on fewer lines).
+
+--by-pass N counts each object's distinct lines in each pass of a step (pre-update, the
+Bullet step, post-update): what a step fetches when a pass's lines are gone from the core's
+caches by the next pass, as at 1000 vehicles.
 
 Slow (lackey is ~100x slower than native, and every access passes through this script):
 about a minute for 8 vehicles, a few for 24. Needs valgrind and nm (binutils).
@@ -54,11 +59,15 @@ def step_entry(binary):
     return symbol_address(binary, "phui::World::step()", "Tt")
 
 
-def trace_steps(binary, entry, vehicles, duration, skip, extra_args=()):
+def trace_steps(binary, entry, vehicles, duration, skip, extra_args=(), passes=None):
     """(binary, World::step's address, vehicle count, seconds, steps to skip, more phui
-    stress arguments) => for each counted step, the data accesses it made in order (a list
-    of (kind, address, bytes), kind one of lackey's L, S, M)."""
+    stress arguments, optionally {function address: pass name}) => for each counted step,
+    the data accesses it made in order (a list of (kind, address, bytes), kind one of
+    lackey's L, S, M; with passes, (kind, address, bytes, pass): the pass whose function
+    was entered last, "step" before the first)."""
     marker = "I  %08x," % entry
+    pass_of = {"I  %08x," % a: name for a, name in (passes or {}).items()}
+    current = "step"
     trace_r, trace_w = os.pipe()  # valgrind writes its log (the trace) here, not to stderr
     cmd = ["valgrind", "--tool=lackey", "--trace-mem=yes", f"--log-fd={trace_w}", binary, "stress", "-n",
            str(vehicles), "--duration", str(duration), "--threads", "1", "--profile-every", "0", "--quiet",
@@ -75,13 +84,17 @@ def trace_steps(binary, entry, vehicles, duration, skip, extra_args=()):
                     yield addresses
                 step += 1
                 addresses = []
+                current = "step"
+            elif pass_of:
+                current = pass_of.get(line[:line.find(",") + 1], current)
             continue
         if step < skip or len(line) < 4 or line[1] not in "LSM":
             continue
         comma = line.find(",", 3)
         if comma < 0:
             continue
-        addresses.append((line[1], int(line[3:comma], 16), int(line[comma + 1:])))
+        access = (line[1], int(line[3:comma], 16), int(line[comma + 1:]))
+        addresses.append(access + (current,) if passes else access)
     trace.close()
     if proc.wait() != 0:
         sys.exit(f"pages_per_step: valgrind exited with {proc.returncode} for {vehicles} vehicles")
@@ -174,6 +187,48 @@ def by_object(binary, entry, vehicles, duration, skip):
               f"{compress(hot)} of {(sizes[name] + 63) // 64}")
 
 
+# the passes of a World step over the vehicles, by the function that starts each
+PASSES = (("pre-update", "phui::World::pre_update()"),
+          ("bullet", "phui::PooledDynamicsWorld::stepSimulation(double, int, double)"),
+          ("post-update", "phui::World::post_update()"))
+
+
+def by_pass(binary, entry, vehicles, duration, skip):
+    """(binary, World::step's address, vehicle count, seconds, steps to skip) => prints,
+    per vehicle object, the distinct lines each pass of a step touches, per vehicle-step.
+    Their sum is what the step fetches when no line survives from one pass to the next
+    (1000 vehicles: a pass's lines are out of the core's L2 before the next pass)."""
+    passes = {symbol_address(binary, name, "Tt"): label for label, name in PASSES}
+    labels = [label for label, _ in PASSES]
+    with tempfile.TemporaryDirectory() as tmp:
+        map_path = os.path.join(tmp, "memory-map.txt")
+        regions = None
+        steps = 0
+        lines_of = collections.Counter()  # (pass, object) => lines touched, summed over steps
+        for accesses in trace_steps(binary, entry, vehicles, duration, skip, ("--memory-map", map_path), passes):
+            if regions is None:
+                regions = read_memory_map(map_path)
+                starts = [r[0] for r in regions]
+            step_lines = collections.defaultdict(set)
+            for _, a, _, label in accesses:
+                region = region_of(regions, starts, a)
+                if region:
+                    step_lines[(label, region[2])].add((region[3], (a - region[0]) >> 6))
+            steps += 1
+            for key, ls in step_lines.items():
+                lines_of[key] += len(ls)
+    if not steps:
+        sys.exit(f"pages_per_step: no complete step after skipping {skip} ({vehicles} vehicles, {duration} s)")
+    per = steps * vehicles
+    objects = sorted({o for _, o in lines_of}, key=lambda o: -sum(v for (_, oo), v in lines_of.items() if oo == o))
+    print(f"{vehicles} vehicles, {steps} steps: distinct lines per vehicle-step in each pass of the step")
+    print(f"{'object':18s}" + "".join(f"{label:>12s}" for label in labels) + f"{'all passes':>12s}")
+    for o in objects + ["all"]:
+        row = [sum(v for (p, oo), v in lines_of.items() if p == label and (o == "all" or oo == o)) / per
+               for label in labels]
+        print(f"{o:18s}" + "".join(f"{x:12.1f}" for x in row) + f"{sum(row):12.1f}")
+
+
 def compress(offsets):
     """[0, 1, 2, 5, 7, 8] => '0-2 5 7-8'."""
     out, run = [], []
@@ -196,8 +251,14 @@ def main():
     ap.add_argument("--duration", type=float, default=0.03, help="simulated seconds per run")
     ap.add_argument("--skip", type=int, default=5, help="first steps not counted")
     ap.add_argument("--by-object", type=int, metavar="N", help="one run of N vehicles, attributed to objects")
+    ap.add_argument("--by-pass", type=int, metavar="N", help="one run of N vehicles: each object's lines per pass")
     args = ap.parse_args()
     entry = step_entry(args.phui)
+    if args.by_pass is not None:
+        if args.by_pass < 1:
+            sys.exit("pages_per_step: --by-pass: need at least 1 vehicle")
+        by_pass(args.phui, entry, args.by_pass, args.duration, args.skip)
+        return
     if args.by_object is not None:
         if args.by_object < 1:
             sys.exit("pages_per_step: --by-object: need at least 1 vehicle")

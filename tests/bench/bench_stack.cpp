@@ -76,7 +76,10 @@ const std::vector<SplitInput>& split_inputs(int n) {
     const double push_dir = rng.uniform(-kPi, kPi), push_N = rng.uniform(1.0, 3.0);
     const Vec3 push(push_N * std::cos(push_dir), push_N * std::sin(push_dir), 0.0);
     const Vec3 wind(rng.normal(0.0, 0.3), rng.normal(0.0, 0.3), rng.normal(0.0, 0.1));
-    in.r << push + wind, rng.normal(0.0, 0.05), rng.normal(0.0, 0.05), rng.normal(0.0, 0.02);
+    // (head and tail: GCC 12 warns about the dead 4-wide AVX path of a 3-vector sum in <<)
+    in.r.head<3>() = push + wind;
+    const double tx = rng.normal(0.0, 0.05), ty = rng.normal(0.0, 0.05);
+    in.r.tail<3>() = Vec3(tx, ty, rng.normal(0.0, 0.02));
     std::array<int, 8> order{0, 1, 2, 3, 4, 5, 6, 7};
     std::array<bool, 8> chosen{};
     for (int i = 0; i < n; ++i) {
