@@ -9,7 +9,7 @@ phui::prefetch_trace_marker followed by a one-byte load of the line, under valgr
 lackey, and counts per vehicle object (`phui stress --memory-map`) the lines whose first
 access in a step was not such a hint.
 
-    cmake -S . -B build-trace -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS=-DPHUI_PREFETCH_TRACE
+    cmake -S . -B build-trace -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS=-DPHUI_PREFETCH_TRACE -DPHUI_ARCH=x86-64
     cmake --build build-trace --target phui
     tools/hint_coverage.py --phui build-trace/phui 12
 
@@ -25,8 +25,8 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pages_per_step import (compress, read_memory_map, region_of, step_entry, symbol_address,  # noqa: E402
-                            trace_steps)
+from pages_per_step import (compress, read_memory_map, region_of, require_baseline_build,  # noqa: E402
+                            step_entry, symbol_address, trace_steps)
 
 
 def coverage(binary, vehicles, duration, skip, head, min_share):
@@ -94,6 +94,7 @@ def main():
     args = ap.parse_args()
     if not 0 <= args.head < args.vehicles:
         sys.exit("hint_coverage: need 0 <= --head < vehicles")
+    require_baseline_build(args.phui, "hint_coverage")
     coverage(args.phui, args.vehicles, args.duration, args.skip, args.head, args.min_share)
 
 

@@ -23,7 +23,10 @@ Bullet step, post-update): what a step fetches when a pass's lines are gone from
 caches by the next pass, as at 1000 vehicles.
 
 Slow (lackey is ~100x slower than native, and every access passes through this script):
-about a minute for 8 vehicles, a few for 24. Needs valgrind and nm (binutils).
+about a minute for 8 vehicles, a few for 24. Needs valgrind and nm (binutils), and a phui
+built for baseline x86-64: Debian bookworm's valgrind (3.19) stops at AVX instructions an
+x86-64-v3 build has (`cmake -S . -B build-x86-64 -DPHUI_ARCH=x86-64`, then
+`--phui build-x86-64/phui`).
 """
 import argparse
 import bisect
@@ -52,6 +55,16 @@ def symbol_address(binary, name, kinds):
         header = f.read(18)
     e_type = struct.unpack_from("<H", header, 16)[0]
     return addr + (VALGRIND_PIE_BASE if e_type == 3 else 0)  # ET_DYN: PIE
+
+
+def require_baseline_build(binary, tool):
+    """(phui binary, this tool's name) => returns when valgrind can run it; else exits
+    naming the build to use (phui's usage line says what it was built for)."""
+    usage = subprocess.run([binary, "--help"], capture_output=True, text=True).stdout.splitlines()
+    if usage and "built for x86-64-v" in usage[0]:
+        sys.exit(f"{tool}: {binary} is {usage[0].split('(')[-1].rstrip(')')}: valgrind 3.19 cannot decode all "
+                 f"of its AVX instructions; build one with -DPHUI_ARCH=x86-64 (cmake -S . -B build-x86-64 "
+                 f"-DPHUI_ARCH=x86-64 && cmake --build build-x86-64 --target phui) and pass it with --phui")
 
 
 def step_entry(binary):
@@ -253,6 +266,7 @@ def main():
     ap.add_argument("--by-object", type=int, metavar="N", help="one run of N vehicles, attributed to objects")
     ap.add_argument("--by-pass", type=int, metavar="N", help="one run of N vehicles: each object's lines per pass")
     args = ap.parse_args()
+    require_baseline_build(args.phui, "pages_per_step")
     entry = step_entry(args.phui)
     if args.by_pass is not None:
         if args.by_pass < 1:
