@@ -133,8 +133,8 @@ enum class SensorMode : uint8_t {
 struct SensorsDef {
   SensorMode mode = SensorMode::Simulated;
   MocapParams mocap;                  // engine/motion_capture.hpp (120 Hz, 5 ms, 0.5 mm)
-  ImuParams imu;                      // engine/imu.hpp (500 Hz, each sample the mean of its physics steps; MPU-6000-like); gravity is set
-                                      // from the world
+  ImuParams imu;                      // engine/imu.hpp (500 Hz, each sample the mean of its
+                                      // physics steps; MPU-6000-like); gravity is set from the world
   StateEstimatorParams estimator;     // vehicles/state_estimator.hpp (mode is set from `mode`)
   // false: mocap and IMU noise off (timing, latency and dropouts still apply)
   bool noise = true;
