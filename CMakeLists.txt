@@ -31,7 +31,7 @@ option(PHUI_FUZZ "Build the libFuzzer targets (clang; use with PHUI_SANITIZE)" O
 # depends on where a compiler chose to fuse a multiply and an add.
 set(PHUI_ARCH auto CACHE STRING "-march for our code: auto (x86-64-v3 when this machine runs it), or a -march value")
 add_compile_options(-ffp-contract=off)
-set(PHUI_ARCH_USED "")
+set(PHUI_ARCH_USED "the compiler's default for ${CMAKE_SYSTEM_PROCESSOR}")  # not x86-64
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   if(PHUI_ARCH STREQUAL "auto")
     set(_check ${CMAKE_BINARY_DIR}/phui_cpu_check.cpp)

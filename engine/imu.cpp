@@ -82,39 +82,27 @@ bool Imu::step(double t_s, const Vec3& omega_B_radps, const Vec3& a_W_mps2, cons
   last_t_s_ = t_s;
   const double t_slot = start_time_s_ + static_cast<double>(next_slot_) * period_s_;
   const bool due = t_s + kTimeEps_s >= t_slot;
-  if (!average_ && !due) return false;
-  // truth: body rates and specific force f_B = R_WBᵀ (a_W + g e3)
+  if (!average_ && !due) return false;  // without averaging a window is its sample's step
+  // truth: body rates and specific force f_B = R_WBᵀ (a_W + g e3), summed over the window
+  // (its first step is assigned, not added to zeros, and a one-step mean is multiplied by
+  // 1.0: that step bit for bit, signed zeros included)
   const Vec3 f_B = R_WB.transpose() * (a_W_mps2 + gravity_mps2_ * Vec3::UnitZ());
-  ImuSample s;
-  if (average_) {
-    // (the first step of a window is assigned, not added to zeros: one step's mean is that
-    // step bit for bit, signed zeros included)
-    if (n_sum_++ == 0) {
-      sum_t_s_ = t_s;
-      sum_omega_B_radps_ = omega_B_radps;
-      sum_f_B_mps2_ = f_B;
-    } else {
-      sum_t_s_ += t_s;
-      sum_omega_B_radps_ += omega_B_radps;
-      sum_f_B_mps2_ += f_B;
-    }
-    if (!due) return false;
-    if (n_sum_ == 1) {
-      s.t_s = sum_t_s_;
-      s.gyro_B_radps = sum_omega_B_radps_;
-      s.accel_B_mps2 = sum_f_B_mps2_;
-    } else {
-      const double inv_n = 1.0 / static_cast<double>(n_sum_);
-      s.t_s = sum_t_s_ * inv_n;
-      s.gyro_B_radps = sum_omega_B_radps_ * inv_n;
-      s.accel_B_mps2 = sum_f_B_mps2_ * inv_n;
-    }
-    n_sum_ = 0;
+  if (n_sum_++ == 0) {
+    sum_t_s_ = t_s;
+    sum_omega_B_radps_ = omega_B_radps;
+    sum_f_B_mps2_ = f_B;
   } else {
-    s.t_s = t_s;
-    s.gyro_B_radps = omega_B_radps;
-    s.accel_B_mps2 = f_B;
+    sum_t_s_ += t_s;
+    sum_omega_B_radps_ += omega_B_radps;
+    sum_f_B_mps2_ += f_B;
   }
+  if (!due) return false;
+  const double inv_n = 1.0 / static_cast<double>(n_sum_);
+  ImuSample s;
+  s.t_s = sum_t_s_ * inv_n;
+  s.gyro_B_radps = sum_omega_B_radps_ * inv_n;
+  s.accel_B_mps2 = sum_f_B_mps2_ * inv_n;
+  n_sum_ = 0;
   // the slot after t: ⌊(t + ε − start) / period⌋ + 1, where the quotient is ≥ 0 (t + ε ≥ t_slot
   // ≥ start), so truncation is the floor, without a call of libm's floor per sample (the
   // x86-64 baseline has no rounding instruction)

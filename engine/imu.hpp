@@ -107,7 +107,8 @@ class alignas(64) Imu {
   double gravity_mps2_ = 0.0;   // params_.gravity_mps2
   double last_t_s_ = -1e300;
   int64_t next_slot_ = 0;
-  // the truth summed over the physics steps since the last sample (average_), n_sum_ of them
+  // the truth summed over the physics steps since the last sample, n_sum_ of them (without
+  // average_, the sample's step alone)
   double sum_t_s_ = 0.0;
   int n_sum_ = 0;
   bool average_ = true;         // params_.average_physics_steps

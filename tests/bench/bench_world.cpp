@@ -332,7 +332,7 @@ int main(int argc, char** argv) {
   if (!table().empty()) {
     std::printf("\nWorld vs bare Bullet: 1 kHz physics, stacks at 500 Hz, simulated mocap + IMU + estimator,\n"
                 "hovering 2 m apart; thread CPU time per vehicle-step; RTF = simulated s per CPU s; our code\n"
-                "built for %s\n", *PHUI_BUILD_ARCH ? PHUI_BUILD_ARCH : "this machine's default");
+                "built for %s\n", PHUI_BUILD_ARCH);
     std::printf("%6s  %16s  %16s  %7s  %10s  %12s  %18s  %11s  %27s  %27s\n", "N", "ours us/veh-step",
                 "bare us/veh-step", "ratio", "RTF (x)", "allocs/step", "exact-state us/v-s", "exact ratio",
                 "alternating: ours/bare us", "snapshots at 100 Hz: same");

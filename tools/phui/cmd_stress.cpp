@@ -48,7 +48,7 @@ void print_summary(const StressSummary& s) {
               "snapshots every %d step%s; built for %s\n",
               s.vehicles, s.avatars, s.threads, s.threads == 1 ? "" : "s", static_cast<unsigned long long>(s.seed),
               s.physics_dt_s > 0 ? 1.0 / s.physics_dt_s : 0.0, s.control_rate_Hz, s.snapshot_every_steps,
-              s.snapshot_every_steps == 1 ? "" : "s", *PHUI_BUILD_ARCH ? PHUI_BUILD_ARCH : "this machine's default");
+              s.snapshot_every_steps == 1 ? "" : "s", PHUI_BUILD_ARCH);
   if (s.threads > 1 && s.vehicles + s.avatars < s.parallel_min_items) {
     std::printf("  (fewer than %d vehicles and avatars: the passes run on one thread; --parallel-min 0 uses all)\n",
                 s.parallel_min_items);

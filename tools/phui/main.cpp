@@ -18,8 +18,8 @@ namespace {
 void print_usage() {
   auto cmds = phui::cli::registry();
   std::sort(cmds.begin(), cmds.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
-  std::printf("phui — physical human-UAV interaction sandbox%s%s%s\n\nusage: phui <command> [options]\n\ncommands:\n",
-              *PHUI_BUILD_ARCH ? " (built for " : "", PHUI_BUILD_ARCH, *PHUI_BUILD_ARCH ? ")" : "");
+  std::printf("phui — physical human-UAV interaction sandbox (built for %s)\n\nusage: phui <command> [options]\n\ncommands:\n",
+              PHUI_BUILD_ARCH);
   for (const auto& c : cmds) std::printf("  %-18s %s\n", c.name.c_str(), c.summary.c_str());
   std::printf("\n`phui <command> --help` shows the options of a command.\n");
 }
